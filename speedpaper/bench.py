@@ -3,6 +3,7 @@
     python -m speedpaper.bench env      # physics and environment throughput, both physics profiles
     python -m speedpaper.bench physics  # how far `fast` diverges from `faithful` (replay and open loop)
     python -m speedpaper.bench train    # one training epoch of 5000 steps, time split
+    python -m speedpaper.bench update   # one fit's update time against its arithmetic floor
     python -m speedpaper.bench profiles --policy runs/optimal/policy.pt   # same policy, both profiles
 
 All rates are measured side by side in one process on this machine; ratios are against the
@@ -186,8 +187,11 @@ def bench_profiles(policy_path: str, episodes: int = 24, speeds=(0.85, 1.25, 1.6
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog="python -m speedpaper.bench", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("what", choices=["env", "physics", "train", "profiles"])
-    parser.add_argument("--physics", default="faithful", help="profile for `train`")
+    parser.add_argument("what", choices=["env", "physics", "train", "update", "profiles"])
+    parser.add_argument("--physics", default="faithful", help="profile for `train` and `update`")
+    parser.add_argument("--num-envs", type=int, default=None, help="batched envs for `train` (8) and `update` (20)")
+    parser.add_argument("--fvp-subsample", type=int, default=None,
+                        help="Fisher products on every k-th state, for `train` (1) and `update` (5)")
     parser.add_argument("--policy", help="exported policy (.pt) for `profiles`")
     args = parser.parse_args(argv)
     if args.what == "env":
@@ -198,10 +202,14 @@ def main(argv=None) -> None:
         if not args.policy:
             parser.error("profiles needs --policy PATH (e.g. runs/optimal/policy.pt)")
         bench_profiles(args.policy)
+    elif args.what == "update":
+        from .train import bench_update
+
+        bench_update(args.physics, num_envs=args.num_envs or 20, fvp_subsample=args.fvp_subsample or 5)
     else:
         from .train import bench_train_epoch
 
-        bench_train_epoch(args.physics)
+        bench_train_epoch(args.physics, num_envs=args.num_envs or 8, fvp_subsample=args.fvp_subsample or 1)
 
 
 if __name__ == "__main__":

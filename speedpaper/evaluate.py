@@ -161,13 +161,31 @@ def evaluate_policy(policy, ground_truth: dict, speeds=layout.PAPER_SPEEDS, tria
     return Evaluation(pd.DataFrame(rows), pd.DataFrame(trial_rows), mean_cycles)
 
 
-def quick_evaluation(policy, target_speed: float, cfg, reference, seed: int = 0, episodes: int = 4) -> dict:
-    """A short stochastic evaluation during training: mean return (speed reward), length, speed."""
+def quick_evaluation(policy, target_speed: float, cfg, reference, seed: int = 0, episodes: int = 4,
+                     ground_truth: dict | None = None) -> dict:
+    """A short stochastic evaluation during training.
+
+    Returns eval_return (summed speed reward), eval_length (steps), eval_speed (forward, m/s),
+    eval_lateral_speed (mean |lateral pelvis velocity|, m/s) and, when ``ground_truth[target_speed]`` is given,
+    eval_joint_rmse: the left-leg sagittal RMSE (degrees) of the mean gait cycle against it (NaN without a
+    valid stride).
+    """
     ro = run_episodes(policy, np.full(episodes, target_speed), horizon=cfg.horizon, physics=cfg.physics,
-                      reference=reference, seed=seed)
+                      reference=reference, seed=seed, speed_measure=getattr(cfg, "speed_measure", "pelvis"))
     from .task import speed_reward
 
     ret = [float(speed_reward(ro.speed[:ro.lengths[i], i], target_speed).sum()) for i in range(episodes)]
     speed = np.concatenate([ro.speed[:ro.lengths[i], i] for i in range(episodes)])
-    return {"eval_return": float(np.mean(ret)), "eval_length": float(ro.lengths.mean()),
-            "eval_speed": float(speed.mean())}
+    lateral = np.concatenate([ro.qvel[:ro.lengths[i], i, layout.QPOS["pelvis_tz"]] for i in range(episodes)])
+    out = {"eval_return": float(np.mean(ret)), "eval_length": float(ro.lengths.mean()),
+           "eval_speed": float(speed.mean()), "eval_lateral_speed": float(np.abs(lateral).mean())}
+    truth = (ground_truth or {}).get(round(float(target_speed), 2))
+    if truth is not None:
+        cyc = [episode_cycles(ro, i) for i in range(episodes)]
+        stacked = {j: np.concatenate([c[j] for c in cyc]) for j in EVAL_JOINTS}
+        if len(stacked["hip_flexion"]):
+            agent = {j: stacked[j].mean(axis=0) for j in EVAL_JOINTS}
+            out["eval_joint_rmse"] = metrics.compare_joint_curves(agent, truth, joints=EVAL_JOINTS).mean_rmse
+        else:
+            out["eval_joint_rmse"] = float("nan")
+    return out

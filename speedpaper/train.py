@@ -133,7 +133,8 @@ class TrainConfig:
 
 LOG_FIELDS = ("epoch", "target_speed", "env_steps", "wall_s", "episodes", "ep_return", "ep_length", "fall_rate",
               "mean_speed", "r_disc", "r_speed", "disc_acc_policy", "disc_acc_expert", "disc_kl", "beta",
-              "trpo_kl", "trpo_accepted", "entropy", "critic_loss", "eval_return", "eval_length", "eval_speed")
+              "trpo_kl", "trpo_accepted", "entropy", "critic_loss", "eval_return", "eval_length", "eval_speed",
+              "eval_lateral_speed", "eval_joint_rmse")
 
 
 def default_expert_data(cfg: TrainConfig):
@@ -194,6 +195,7 @@ class Trainer:
         self.ep_length = np.zeros(cfg.num_envs, dtype=np.int64)
         self.target_speed = layout.ROOT_SPEED
         self.timing = {"simulation": 0.0, "inference": 0.0, "update": 0.0}
+        self._ground_truth = None  # evaluation cycles, built on the first evaluation
 
     # -- one fit --------------------------------------------------------------------------------------
     def collect(self, n_steps: int, epoch_stats: dict) -> dict:
@@ -294,7 +296,12 @@ class Trainer:
         if cfg.eval_every and self.epoch % cfg.eval_every == 0:
             from .evaluate import quick_evaluation
 
-            row.update(quick_evaluation(self.policy, self.target_speed, cfg, self.reference, seed=self.epoch))
+            if self._ground_truth is None:
+                from .synth import ground_truth_cycles
+
+                self._ground_truth = ground_truth_cycles(cfg.speeds, self.expert)
+            row.update(quick_evaluation(self.policy, self.target_speed, cfg, self.reference, seed=self.epoch,
+                                        ground_truth=self._ground_truth))
         return row
 
     # -- persistence ----------------------------------------------------------------------------------
@@ -427,6 +434,55 @@ def train(cfg: TrainConfig, run_dir, resume: bool = False, progress: bool = True
 
 
 # -- benchmark -------------------------------------------------------------------------------------------
+def matmul_gflops(threads: int, m: int = 1000, k: int = 512, n: int = 256, repeats: int = 200) -> float:
+    """Sustained float32 matrix-multiply rate (GFLOP/s) of (m, k) @ (k, n) with ``threads`` torch threads."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        a, b = torch.randn(m, k), torch.randn(k, n)
+        for _ in range(10):
+            a @ b
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            a @ b
+        return 2.0 * m * k * n * repeats / (time.perf_counter() - t0) / 1e9
+    finally:
+        torch.set_num_threads(before)
+
+
+def bench_update(physics: str = "fast", num_envs: int = 20, fvp_subsample: int = 5, fits: int = 15) -> None:
+    """Time one fit (TRPO + critic + discriminator) and compare it with its arithmetic floor (agents.cost)."""
+    import tempfile
+
+    from .agents.cost import fit_macs
+
+    cfg = TrainConfig(name="bench-update", physics=physics, num_envs=num_envs, fvp_subsample=fvp_subsample,
+                      checkpoint_every=1000)
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = open_run(cfg, tmp)
+        stats = {"returns": [], "lengths": [], "falls": 0, "speed_sum": 0.0}
+        batch = trainer.collect(cfg.steps_per_fit // cfg.num_envs, stats)
+        trainer.update(batch, layout.ROOT_SPEED)  # warm-up
+        t0 = time.perf_counter()
+        for _ in range(fits):
+            trainer.update(batch, layout.ROOT_SPEED)
+        per_fit = (time.perf_counter() - t0) / fits
+        trainer.envs.close()
+    macs = fit_macs(cfg)
+    rates = {t: matmul_gflops(t) for t in sorted({1, cfg.torch_threads})}
+    best = max(rates.values())
+    print(f"# one fit of {cfg.steps_per_fit} steps: paper networks, cg_iters={cfg.cg_iters}, "
+          f"critic_epochs={cfg.critic_epochs}, fvp_subsample={fvp_subsample}, torch threads={cfg.torch_threads}")
+    print(f"{'component':<18s} {'GFLOP':>8s}")
+    for k, v in macs.items():
+        print(f"{k:<18s} {2 * v / 1e9:8.3f}")
+    for t, r in rates.items():
+        print(f"sustained matmul (1000x512 @ 512x256), {t} thread(s): {r:6.1f} GFLOP/s")
+    floor = 2 * (macs["total"] - macs["inference"]) / 1e9 / best
+    print(f"update per fit: measured {per_fit * 1e3:7.1f} ms, arithmetic floor {floor * 1e3:7.1f} ms "
+          f"(measured / floor = {per_fit / floor:4.2f})")
+
+
 def bench_train_epoch(physics: str = "faithful", num_envs: int = 8, fvp_subsample: int = 1, expert=None,
                       reference=None) -> None:
     """One epoch of 5000 steps with the paper's networks; prints env-steps/s and the time split."""

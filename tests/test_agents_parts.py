@@ -215,3 +215,28 @@ def test_state_dict_round_trip_restores_everything():
     assert s1 == s2
     for p, q in zip(vail.parameters(), vail2.parameters()):
         assert torch.equal(p, q)
+
+
+def test_fit_cost_model_matches_the_networks():
+    """The MAC counts of agents.cost use the same layer sizes as the networks the trainer builds."""
+    from speedpaper.agents.cost import fit_macs, mlp_macs
+    from speedpaper.agents.critic import Critic
+    from speedpaper.agents.policy import GaussianPolicy
+    from speedpaper.agents.vail import VAILDiscriminator
+    from speedpaper.train import TrainConfig
+
+    def weight_entries(module):  # one MAC per weight entry per sample
+        return sum(m.weight.numel() for m in module.modules() if isinstance(m, torch.nn.Linear))
+
+    cfg = TrainConfig(fvp_subsample=5)
+    pm = weight_entries(GaussianPolicy(37, 13, cfg.policy_hidden))
+    cm = weight_entries(Critic(37, cfg.critic_hidden))
+    dm = weight_entries(VAILDiscriminator(36, cfg.disc_hidden, cfg.z_dim))
+    assert pm == mlp_macs((37, *cfg.policy_hidden, 13)) == 37 * 512 + 512 * 256 + 256 * 13
+    macs = fit_macs(cfg)
+    assert macs["inference"] == 1000 * pm
+    assert macs["critic_fit"] == 5 * 1000 * 3 * cm
+    assert macs["disc_reward"] == 1000 * dm
+    assert macs["trpo_cg"] == 26 * 200 * 4 * pm
+    assert macs["total"] == pytest.approx(sum(v for k, v in macs.items() if k != "total"))
+    assert fit_macs(TrainConfig(fvp_subsample=1))["trpo_cg"] == 5 * macs["trpo_cg"]

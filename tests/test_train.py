@@ -144,3 +144,21 @@ def test_non_finite_stops_with_clear_message(tmp_path, reference_expert):
     assert kept["epoch"] == 2
     for k, v in good.items():
         assert torch.equal(v, kept["policy"][k])
+
+
+def test_quick_evaluation_reports_imitation_error():
+    """The per-epoch evaluation gives a finite joint RMSE when strides exist, NaN when none does."""
+    from speedpaper import pretrained
+    from speedpaper.evaluate import quick_evaluation
+
+    agent = pretrained.load("optimal")
+    cfg = TrainConfig(horizon=300, physics="fast")
+    phase = np.linspace(0, 2 * np.pi, 101)
+    truth = {1.25: {j: 20 * np.sin(phase + k) for k, j in enumerate(("hip_flexion", "knee_angle", "ankle_angle"))}}
+    walking = quick_evaluation(agent.policy, 1.25, cfg, None, seed=0, episodes=2, ground_truth=truth)
+    assert np.isfinite(walking["eval_joint_rmse"]) and walking["eval_joint_rmse"] > 1.0
+    assert walking["eval_lateral_speed"] >= 0.0 and "eval_joint_rmse" in walking
+    short = quick_evaluation(agent.policy, 1.25, TrainConfig(horizon=50, physics="fast"), None, episodes=2,
+                             ground_truth=truth)
+    assert np.isnan(short["eval_joint_rmse"])
+    assert "eval_joint_rmse" not in quick_evaluation(agent.policy, 1.25, cfg, None, episodes=1)
