@@ -189,3 +189,38 @@ def quick_evaluation(policy, target_speed: float, cfg, reference, seed: int = 0,
         else:
             out["eval_joint_rmse"] = float("nan")
     return out
+
+
+def main(argv=None) -> int:
+    """``python -m speedpaper.evaluate POLICY.pt`` — the paper's protocol on an exported policy, printed."""
+    import argparse
+
+    from .experiments import agent_context, ground_truth
+    from .pretrained import load_file
+
+    p = argparse.ArgumentParser(prog="python -m speedpaper.evaluate", description=main.__doc__)
+    p.add_argument("policy", help="exported policy (.pt), e.g. runs/optimal/policy.pt")
+    p.add_argument("--trials", type=int, default=5)
+    p.add_argument("--episodes", type=int, default=3)
+    p.add_argument("--horizon", type=int, default=1000)
+    p.add_argument("--speeds", type=float, nargs="+", default=list(layout.PAPER_SPEEDS))
+    p.add_argument("--physics", default=None, help="default: the agent's training profile")
+    args = p.parse_args(argv)
+    agent = load_file(args.policy)
+    ctx = agent_context(agent)
+    physics = args.physics or ctx["physics"]
+    ev = evaluate_policy(agent.policy, ground_truth(args.speeds), speeds=args.speeds, trials=args.trials,
+                         episodes=args.episodes, horizon=args.horizon, physics=physics, reference=ctx["reference"],
+                         speed_measure=ctx["speed_measure"])
+    print(f"# {args.policy}: epoch {agent.epoch}, {agent.env_steps} env steps, physics {physics}, "
+          f"{args.trials} trials x {args.episodes} episodes x {len(args.speeds)} speeds")
+    cols = ["target_speed", "measured_speed", "fall_rate", "mean_length", "n_cycles", "rmse_hip_flexion",
+            "rmse_knee_angle", "rmse_ankle_angle", "joint_rmse"]
+    per = ev.per_speed.groupby("target_speed")[[c for c in cols[1:] if c in ev.per_speed]].mean()
+    print(per.round(3).to_string())
+    print(ev.summary().round(3).to_string())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

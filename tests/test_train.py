@@ -162,3 +162,12 @@ def test_quick_evaluation_reports_imitation_error():
                              ground_truth=truth)
     assert np.isnan(short["eval_joint_rmse"])
     assert "eval_joint_rmse" not in quick_evaluation(agent.policy, 1.25, cfg, None, episodes=1)
+
+
+def test_evaluate_command_line(capsys):
+    from speedpaper.evaluate import main
+
+    assert main(["speedpaper/pretrained/optimal.pt", "--trials", "1", "--episodes", "1", "--speeds", "1.25",
+                 "--horizon", "150"]) == 0
+    out = capsys.readouterr().out
+    assert "epoch" in out and "speed_rmse" in out and "1.25" in out
