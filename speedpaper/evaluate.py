@@ -206,6 +206,8 @@ def main(argv=None) -> int:
     p.add_argument("--speeds", type=float, nargs="+", default=list(layout.PAPER_SPEEDS))
     p.add_argument("--physics", default=None, help="default: the agent's training profile")
     args = p.parse_args(argv)
+    if len(set(args.speeds)) < 2:
+        p.error("--speeds: give at least two distinct target speeds (speed tracking is a fit across speeds)")
     agent = load_file(args.policy)
     ctx = agent_context(agent)
     physics = args.physics or ctx["physics"]

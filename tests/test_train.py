@@ -167,7 +167,7 @@ def test_quick_evaluation_reports_imitation_error():
 def test_evaluate_command_line(capsys):
     from speedpaper.evaluate import main
 
-    assert main(["speedpaper/pretrained/optimal.pt", "--trials", "1", "--episodes", "1", "--speeds", "1.25",
-                 "--horizon", "150"]) == 0
+    assert main(["speedpaper/pretrained/optimal.pt", "--trials", "1", "--episodes", "1", "--speeds", "0.85",
+                 "1.25", "--horizon", "150"]) == 0
     out = capsys.readouterr().out
     assert "epoch" in out and "speed_rmse" in out and "1.25" in out
