@@ -60,10 +60,12 @@ class Profile:
 PROFILES = {
     # Paper budget (4000 x 5000 steps) and hyper-parameters; the speed settings of configs/optimal_fast.json:
     # `fast` physics (same policy metrics as `faithful` within their spread: `python -m speedpaper.bench
-    # profiles`), 20 batched environments, Fisher products on every 5th state (README, "Deviations").
+    # profiles`), 20 batched environments, Fisher products on every 5th state, and the bottleneck multiplier's
+    # dual-ascent rate lr_beta 1e-2 instead of 1e-5 (README, "Deviations"; issue 5).
     "paper": Profile("paper", layout.PAPER_SPEEDS, trials=5, episodes=3, horizon=1000, chirp_episodes=10,
                      chirp_duration=50.0,
-                     train=dict(physics="fast", num_envs=20, fvp_subsample=5, eval_every=25, checkpoint_every=10)),
+                     train=dict(physics="fast", num_envs=20, fvp_subsample=5, lr_beta=1e-2, eval_every=25,
+                                checkpoint_every=10)),
     "smoke": Profile("smoke", (0.85, 1.25, 1.65), trials=2, episodes=1, horizon=150, chirp_episodes=2,
                      chirp_duration=3.0,
                      train=dict(epochs=2, steps_per_epoch=400, steps_per_fit=200, num_envs=4,
