@@ -106,6 +106,15 @@ def episode_cycles(rollouts: Rollouts, i: int, side: str = "l", min_length: int 
     return {j: metrics.resample_cycles(angles[j], cycles, N_POINTS) for j in EVAL_JOINTS}
 
 
+def mean_cycle(rollouts: Rollouts, episodes, side: str = "l", min_length: int = 60
+               ) -> tuple[dict[str, np.ndarray] | None, int]:
+    """(mean resampled gait cycle per joint in degrees, number of strides) over ``episodes``; None without one."""
+    cyc = [episode_cycles(rollouts, i, side, min_length) for i in episodes]
+    stacked = {j: np.concatenate([c[j] for c in cyc]) for j in EVAL_JOINTS}
+    n = len(stacked["hip_flexion"])
+    return ({j: stacked[j].mean(axis=0) for j in EVAL_JOINTS} if n else None), n
+
+
 @dataclass
 class Evaluation:
     """``per_speed``: one row per (trial, speed); ``per_trial``: one row per trial; ``summary``: mean ± SD."""
@@ -136,14 +145,11 @@ def evaluate_policy(policy, ground_truth: dict, speeds=layout.PAPER_SPEEDS, tria
             idx = range(k * episodes, (k + 1) * episodes)
             steps = np.concatenate([ro.speed[:ro.lengths[i], i] for i in idx])
             measured.append(float(steps.mean()))
-            cyc = [episode_cycles(ro, i, side, min_stride) for i in idx]
-            stacked = {j: np.concatenate([c[j] for c in cyc]) for j in EVAL_JOINTS}
-            n_cycles = len(stacked["hip_flexion"])
+            agent, n_cycles = mean_cycle(ro, idx, side, min_stride)
             row = {"trial": trial, "target_speed": v, "measured_speed": measured[-1],
                    "fall_rate": float(np.mean([ro.fell[i] for i in idx])),
                    "mean_length": float(np.mean([ro.lengths[i] for i in idx])), "n_cycles": n_cycles}
             if n_cycles and v in ground_truth:
-                agent = {j: stacked[j].mean(axis=0) for j in EVAL_JOINTS}
                 mean_cycles[(trial, v)] = agent
                 cmp = metrics.compare_joint_curves(agent, ground_truth[v], joints=EVAL_JOINTS)
                 row.update({f"rmse_{j}": cmp.rmse[j] for j in EVAL_JOINTS})
@@ -171,7 +177,7 @@ def quick_evaluation(policy, target_speed: float, cfg, reference, seed: int = 0,
     valid stride).
     """
     ro = run_episodes(policy, np.full(episodes, target_speed), horizon=cfg.horizon, physics=cfg.physics,
-                      reference=reference, seed=seed, speed_measure=getattr(cfg, "speed_measure", "pelvis"))
+                      reference=reference, seed=seed, speed_measure=cfg.speed_measure)
     from .task import speed_reward
 
     ret = [float(speed_reward(ro.speed[:ro.lengths[i], i], target_speed).sum()) for i in range(episodes)]
@@ -181,13 +187,9 @@ def quick_evaluation(policy, target_speed: float, cfg, reference, seed: int = 0,
            "eval_speed": float(speed.mean()), "eval_lateral_speed": float(np.abs(lateral).mean())}
     truth = (ground_truth or {}).get(round(float(target_speed), 2))
     if truth is not None:
-        cyc = [episode_cycles(ro, i) for i in range(episodes)]
-        stacked = {j: np.concatenate([c[j] for c in cyc]) for j in EVAL_JOINTS}
-        if len(stacked["hip_flexion"]):
-            agent = {j: stacked[j].mean(axis=0) for j in EVAL_JOINTS}
-            out["eval_joint_rmse"] = metrics.compare_joint_curves(agent, truth, joints=EVAL_JOINTS).mean_rmse
-        else:
-            out["eval_joint_rmse"] = float("nan")
+        agent, _ = mean_cycle(ro, range(episodes))
+        out["eval_joint_rmse"] = (float("nan") if agent is None
+                                  else metrics.compare_joint_curves(agent, truth, joints=EVAL_JOINTS).mean_rmse)
     return out
 
 
@@ -216,9 +218,9 @@ def main(argv=None) -> int:
                          speed_measure=ctx["speed_measure"])
     print(f"# {args.policy}: epoch {agent.epoch}, {agent.env_steps} env steps, physics {physics}, "
           f"{args.trials} trials x {args.episodes} episodes x {len(args.speeds)} speeds")
-    cols = ["target_speed", "measured_speed", "fall_rate", "mean_length", "n_cycles", "rmse_hip_flexion",
-            "rmse_knee_angle", "rmse_ankle_angle", "joint_rmse"]
-    per = ev.per_speed.groupby("target_speed")[[c for c in cols[1:] if c in ev.per_speed]].mean()
+    cols = ["measured_speed", "fall_rate", "mean_length", "n_cycles", "rmse_hip_flexion", "rmse_knee_angle",
+            "rmse_ankle_angle", "joint_rmse"]
+    per = ev.per_speed.groupby("target_speed")[[c for c in cols if c in ev.per_speed]].mean()
     print(per.round(3).to_string())
     print(ev.summary().round(3).to_string())
     return 0
