@@ -1,0 +1,42 @@
+"""Diagnostics for issue 5: what the discriminator sees and rewards, for one training run.
+
+    python tools/diagnose_discriminator.py RUN_DIR      # e.g. training/optimal
+
+Rolls out the run's exported policy at 1.25 m/s (8 stochastic episodes, fast physics), then prints
+(1) the imitation reward of its current discriminator on policy vs expert states (mean, SD, 10th/90th percentile,
+averaged over 5 noise draws) and (2) the per-feature separability of policy vs expert states (Mann-Whitney AUC,
+largest first) with each feature's mean +- SD.
+"""
+import sys
+
+import numpy as np
+import torch
+from scipy.stats import mannwhitneyu
+
+from speedpaper import layout
+from speedpaper.checkpoint import load_checkpoint
+from speedpaper.agents import VAIL
+from speedpaper import pretrained
+from speedpaper.evaluate import run_episodes
+from speedpaper.synth import default_expert_data
+run = sys.argv[1]
+st = load_checkpoint(f"{run}/checkpoint.pt")
+cfg = st["config"]
+v = VAIL(36, hidden=tuple(cfg["disc_hidden"]), z_dim=cfg["z_dim"]); v.load_state_dict(st["vail"])
+ag = pretrained.load_file(f"{run}/policy.pt")
+ro = run_episodes(ag.policy, [1.25]*8, horizon=1000, physics="fast", seed=1)
+P = np.concatenate([ro.qpos[ro.alive][:, 2:], ro.qvel[ro.alive]], 1)
+E = default_expert_data().states(1.25)
+g = torch.Generator().manual_seed(0)
+for name, X in (("policy", P), ("expert", E)):
+    r = np.mean([v.reward(X, g) for _ in range(5)], 0)
+    print(f"{name}: r_disc mean {r.mean():.3f} sd {r.std():.3f}  p10 {np.percentile(r,10):.3f} p90 {np.percentile(r,90):.3f}")
+print("epoch", st["epoch"], "beta", float(v.beta))
+print("feature separability (AUC), policy vs expert:")
+rows = []
+for i, n in enumerate(layout.OBS_NAMES[:layout.KINEMATIC_OBS_DIM]):
+    a, b = P[:, i], E[:, i]
+    u = mannwhitneyu(a, b).statistic / (len(a) * len(b))
+    rows.append((max(u, 1 - u), n, a.mean(), a.std(), b.mean(), b.std()))
+for r in sorted(rows, reverse=True):
+    print("%.3f %-22s policy %8.3f +- %6.3f  expert %8.3f +- %6.3f" % r)
