@@ -114,3 +114,37 @@ def test_vail_update_non_finite_raises():
     after = vail.state_dict()
     for k, v in before.items():                     # parameters, standardizer and beta untouched
         assert torch.equal(v, after[k]), k
+
+
+def test_accuracy_ceiling_values():
+    from speedpaper.agents.vail import accuracy_ceiling
+
+    assert accuracy_ceiling(0.0) == pytest.approx(0.5, abs=1e-9)
+    assert accuracy_ceiling(math.log(2.0)) == 1.0
+    assert accuracy_ceiling(0.1) == pytest.approx(0.7195, abs=2e-3)     # H_b(0.2805) = ln 2 - 0.1
+    values = [accuracy_ceiling(c) for c in np.linspace(0.0, 0.69, 12)]
+    assert all(a < b for a, b in zip(values, values[1:]))
+
+
+def test_bottleneck_caps_accuracy_on_separable_data():
+    """Perfectly separable data, the bottleneck held at 0.1 nats: accuracy stays near the Fano ceiling (0.72),
+    while the same D without the bottleneck separates them."""
+    from speedpaper.agents.vail import accuracy_ceiling
+
+    def trained_accuracy(beta0, lr_beta):
+        rng = np.random.default_rng(0)
+        g = torch.Generator().manual_seed(0)
+        vail = VAIL(state_dim=8, hidden=(32, 16), z_dim=8, lr=1e-3, beta0=beta0, lr_beta=lr_beta,
+                    info_constraint=0.1, generator=torch.Generator().manual_seed(1))
+        accs = []
+        for step in range(250):
+            stats = vail.update(rng.normal(size=(200, 8)), rng.normal(4.0, 1.0, size=(200, 8)), g)
+            if step >= 200:
+                accs.append(0.5 * (stats["acc_policy"] + stats["acc_expert"]))
+        return float(np.mean(accs)), stats["kl"]
+
+    free, _ = trained_accuracy(0.0, 0.0)
+    capped, kl = trained_accuracy(1.0, 0.5)
+    assert free > 0.99
+    assert kl < 0.2
+    assert capped < accuracy_ceiling(0.2) + 0.02

@@ -40,3 +40,21 @@ for i, n in enumerate(layout.OBS_NAMES[:layout.KINEMATIC_OBS_DIM]):
     rows.append((max(u, 1 - u), n, a.mean(), a.std(), b.mean(), b.std()))
 for r in sorted(rows, reverse=True):
     print("%.3f %-22s policy %8.3f +- %6.3f  expert %8.3f +- %6.3f" % r)
+
+# (3) what D attends to: mean |d logit / d x| per feature, with x in D's own standardised units and z = mu
+#     (the noise-free path), over the policy and expert states together.
+disc = v.discriminator
+X = torch.as_tensor(np.concatenate([P, E]), dtype=torch.float32)
+with torch.no_grad():
+    xs = disc.standardizer(X)
+xs.requires_grad_(True)
+h = disc.encoder(xs)
+logit = disc.decoder(disc.mu_head(h)).sum()
+grad = torch.autograd.grad(logit, xs)[0].abs().mean(0).numpy()
+order = np.argsort(grad)[::-1]
+names = layout.OBS_NAMES[:layout.KINEMATIC_OBS_DIM]
+n_pos = layout.KINEMATIC_OBS_DIM - layout.NV
+print("discriminator saliency (mean |dlogit/dx|, standardised x), largest first:")
+for i in order[:12]:
+    print("  %-22s %.4f" % (names[i], grad[i]))
+print("  share of saliency on positions %.2f, on velocities %.2f" % (grad[:n_pos].sum() / grad.sum(), grad[n_pos:].sum() / grad.sum()))

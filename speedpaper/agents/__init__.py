@@ -46,10 +46,10 @@ from .policy import GaussianPolicy, gaussian_entropy, gaussian_kl, gaussian_log_
 from .reward import mix_rewards
 from .standardizer import Standardizer
 from .trpo import TRPO, conjugate_gradient, make_fisher_vector_product
-from .vail import VAIL, VAILDiscriminator, bottleneck_kl
+from .vail import VAIL, VAILDiscriminator, accuracy_ceiling, bottleneck_kl
 
 __all__ = [
     "Critic", "compute_gae", "MLP", "MLPLinearization", "make_linear", "normc_", "xavier_relu_",
     "GaussianPolicy", "gaussian_entropy", "gaussian_kl", "gaussian_log_prob", "mix_rewards", "Standardizer",
-    "TRPO", "conjugate_gradient", "make_fisher_vector_product", "VAIL", "VAILDiscriminator", "bottleneck_kl",
+    "TRPO", "conjugate_gradient", "make_fisher_vector_product", "VAIL", "VAILDiscriminator", "accuracy_ceiling", "bottleneck_kl",
 ]

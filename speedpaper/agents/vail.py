@@ -25,6 +25,7 @@ paper) and draws the expert states (1000 without replacement at the current targ
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -39,6 +40,22 @@ from .standardizer import Standardizer
 def bottleneck_kl(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
     """Mean over the batch of KL(N(mu, exp(logvar)) || N(0, I)), summed over z: (B, z) -> scalar (nats)."""
     return (0.5 * (mu**2 + torch.exp(logvar) - logvar - 1.0).sum(-1)).mean()
+
+
+def accuracy_ceiling(info_constraint: float) -> float:
+    """Highest balanced accuracy a discriminator can reach through a bottleneck of ``info_constraint`` nats.
+
+    The KL term bounds I(X; Z), and the label Y -> X -> Z, so I(Y; Z) <= I_c. Fano's inequality for a binary
+    label gives H_b(P_error) >= H(Y | Z) >= ln 2 - I_c, hence accuracy <= 1 - H_b^-1(ln 2 - I_c). 0.1 nats cap
+    the accuracy at 0.72 however different policy and expert are; 0.5 nats at 0.95.
+    """
+    from scipy.optimize import brentq
+
+    remaining = math.log(2.0) - float(info_constraint)
+    if remaining <= 0.0:
+        return 1.0
+    binary_entropy = lambda p: -p * math.log(p) - (1.0 - p) * math.log1p(-p)
+    return 1.0 - brentq(lambda p: binary_entropy(p) - remaining, 1e-12, 0.5)
 
 
 class VAILDiscriminator(nn.Module):
