@@ -58,3 +58,18 @@ print("discriminator saliency (mean |dlogit/dx|, standardised x), largest first:
 for i in order[:12]:
     print("  %-22s %.4f" % (names[i], grad[i]))
 print("  share of saliency on positions %.2f, on velocities %.2f" % (grad[:n_pos].sum() / grad.sum(), grad[n_pos:].sum() / grad.sum()))
+
+# (4) joint limits: fraction of the policy's alive steps within 2 % of the range (or beyond it), per joint
+from speedpaper.model import load_model
+import mujoco as _mj
+m = load_model("fast")
+print("time at joint limits (policy / expert), joints with any:")
+for i, n in enumerate(layout.OBS_NAMES[:layout.KINEMATIC_OBS_DIM - layout.NV]):
+    j = _mj.mj_name2id(m, _mj.mjtObj.mjOBJ_JOINT, n[2:])
+    if j < 0 or not m.jnt_limited[j]:
+        continue
+    lo, hi = m.jnt_range[j]
+    tol = 0.02 * (hi - lo)
+    at = lambda x: float(np.mean((x <= lo + tol) | (x >= hi - tol)))
+    if at(P[:, i]) > 0.01 or at(E[:, i]) > 0.01:
+        print("  %-22s range [%+.3f, %+.3f]  %.2f / %.2f" % (n, lo, hi, at(P[:, i]), at(E[:, i])))
