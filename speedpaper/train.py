@@ -118,6 +118,20 @@ class TrainConfig:
         if self.disc_batch > self.steps_per_fit:
             raise ValueError(f"disc_batch={self.disc_batch} exceeds steps_per_fit={self.steps_per_fit}")
 
+    def differences_from_paper(self) -> dict:
+        """Settings that differ from the paper's code, ``{field: {"paper": value, "run": value}}``.
+
+        The defaults of this class are the paper's configuration; the experiment's own variables (name, seed,
+        reward ratio, curriculum, baseline, speeds, data files) and bookkeeping are not differences. Written
+        into every run's meta.json and every shipped agent's JSON, so no deviation can go unrecorded; the
+        reasons live in ``deviations``.
+        """
+        not_settings = {"name", "seed", "speed_ratio", "curriculum", "baseline", "speeds", "expert_data",
+                        "reference", "checkpoint_every", "eval_every", "torch_threads", "deviations"}
+        paper, run = TrainConfig().to_json(), self.to_json()
+        return {k: {"paper": paper[k], "run": run[k]} for k in paper
+                if k not in not_settings and paper[k] != run[k]}
+
     def to_json(self) -> dict:
         d = dataclasses.asdict(self)
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
@@ -423,7 +437,9 @@ def open_run(cfg: TrainConfig, run_dir, resume: bool = False, expert=None, refer
     write_json(run_dir / "config.json", cfg.to_json())
     write_json(run_dir / "meta.json", {"seed": cfg.seed, "versions": package_versions(), "git": git_revision(),
                                        "torch_threads": cfg.torch_threads, "cpu_count": os.cpu_count(),
-                                       "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+                                       "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                                       "differences_from_paper": cfg.differences_from_paper(),
+                                       "deviations": list(cfg.deviations)})
     return Trainer(cfg, run_dir, expert=expert, reference=reference)
 
 
@@ -544,7 +560,6 @@ def main(argv=None) -> int:
         v = getattr(args, f.name, None)
         if v is not None:
             values[f.name] = v
-    values.pop("deviations", None)
     cfg = TrainConfig.from_json(values) if values else TrainConfig()
     run_dir = args.run_dir or os.path.join("runs", cfg.name)
     try:

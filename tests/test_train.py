@@ -41,6 +41,8 @@ def test_run_directory_contents(tmp_path, reference_expert):
     assert json.loads((run / "config.json").read_text()) == cfg.to_json()
     meta = json.loads((run / "meta.json").read_text())
     assert meta["seed"] == cfg.seed and meta["versions"]["torch"] and "git" in meta
+    assert meta["differences_from_paper"] == cfg.differences_from_paper() and meta["differences_from_paper"]
+    assert meta["deviations"] == list(cfg.deviations)
     rows = (run / "log.csv").read_text().strip().splitlines()
     assert len(rows) == 3 and rows[0].startswith("epoch,target_speed")
     state = load_checkpoint(run / "policy.pt")
@@ -171,3 +173,22 @@ def test_evaluate_command_line(capsys):
                  "1.25", "--horizon", "150"]) == 0
     out = capsys.readouterr().out
     assert "epoch" in out and "speed_rmse" in out and "1.25" in out
+
+
+def test_differences_from_paper_lists_changed_settings_only():
+    assert TrainConfig().differences_from_paper() == {}
+    cfg = TrainConfig(lr_beta=1e-2, std0=0.2, speed_ratio=0.1, curriculum="random", seed=3, eval_every=10)
+    assert cfg.differences_from_paper() == {"lr_beta": {"paper": 1e-5, "run": 1e-2},
+                                            "std0": {"paper": 0.5, "run": 0.2}}
+
+
+def test_command_line_keeps_the_config_files_deviations(tmp_path, monkeypatch):
+    import speedpaper.train as train_module
+
+    seen = {}
+    monkeypatch.setattr(train_module, "train", lambda cfg, run_dir, **kw: seen.update(cfg=cfg))
+    cfg = tiny_config(epochs=1).to_json()
+    cfg["deviations"] = ["a documented reason"]
+    (tmp_path / "c.json").write_text(json.dumps(cfg))
+    assert train_module.main(["--config", str(tmp_path / "c.json"), "--run-dir", str(tmp_path / "r")]) == 0
+    assert seen["cfg"].deviations == ("a documented reason",)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from speedpaper.checkpoint import load_checkpoint, write_json
 from speedpaper.pretrained import HERE, load_file
+from speedpaper.train import TrainConfig
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -41,6 +42,7 @@ def main(argv=None) -> int:
         "name": args.name, "epoch": agent.epoch, "epochs_planned": agent.config["epochs"],
         "env_steps": agent.env_steps, "training_wall_s": float(last["wall_s"]),
         "last_epoch_log": last, "config": meta["config"],
+        "differences_from_paper": TrainConfig.from_json(meta["config"]).differences_from_paper(),
         "run_meta": (run / "meta.json").read_text() if (run / "meta.json").exists() else None})
     if args.keep_checkpoint:
         dest = ROOT / "training" / args.name
