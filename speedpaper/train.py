@@ -70,6 +70,7 @@ class TrainConfig:
     speed_measure: str = "pelvis"
     expert_data: str | None = None      # path to an ExpertData .npz; None = the embedded default
     reference: str | None = None        # path to a ReferenceMotion .npz for resets; None = the default
+    init_from: str | None = None        # warm start: an earlier run's checkpoint.pt (or exported policy.pt)
     # networks and optimisers (original_stack.md §5-§7)
     policy_hidden: tuple = (512, 256)
     critic_hidden: tuple = (512, 256)
@@ -127,7 +128,8 @@ class TrainConfig:
         reasons live in ``deviations``.
         """
         not_settings = {"name", "seed", "speed_ratio", "curriculum", "baseline", "speeds", "expert_data",
-                        "reference", "checkpoint_every", "eval_every", "torch_threads", "deviations"}
+                        "reference", "init_from", "checkpoint_every", "eval_every", "torch_threads",
+                        "deviations"}
         paper, run = TrainConfig().to_json(), self.to_json()
         return {k: {"paper": paper[k], "run": run[k]} for k in paper
                 if k not in not_settings and paper[k] != run[k]}
@@ -347,6 +349,31 @@ class Trainer:
         self.torch_gen.set_state(state["rng"]["torch_gen"])
         rng_state_from_json(self.np_rng, state["rng"]["numpy"])
 
+    def warm_start(self, path) -> dict:
+        """Start from an earlier run: the policy with its observation standardizer and learned std always; the
+        critic and the discriminator (with their Adam states, beta and D's standardizer) when ``path`` is a
+        training checkpoint. RNGs, curriculum, counters and the environments start fresh; ``std0`` is not
+        applied. Returns what was loaded and from which epoch."""
+        state = load_checkpoint(path)
+        source = state.get("config", {})
+        for part, field_name in (("policy", "policy_hidden"), ("critic", "critic_hidden"), ("vail", "disc_hidden")):
+            theirs = source.get(field_name)
+            if part in state and theirs is not None and tuple(theirs) != tuple(getattr(self.cfg, field_name)):
+                raise CheckpointError(f"{path}: init_from has {field_name}={list(theirs)}, this run "
+                                      f"{list(getattr(self.cfg, field_name))}; warm starts need the same network sizes")
+        if "policy" not in state:
+            raise CheckpointError(f"{path}: init_from holds no 'policy' (expected a checkpoint.pt or policy.pt)")
+        loaded = ["policy"]
+        self.policy.load_state_dict(state["policy"])
+        if "critic" in state:
+            self.critic.load_state_dict(state["critic"])
+            loaded.append("critic")
+        if "vail" in state and source.get("z_dim", self.cfg.z_dim) == self.cfg.z_dim:
+            self.vail.load_state_dict(state["vail"])
+            loaded.append("vail")
+        return {"path": str(path), "epoch": int(state.get("epoch", 0)), "env_steps": int(state.get("env_steps", 0)),
+                "loaded": loaded}
+
     def save(self) -> None:
         save_checkpoint(self.run_dir / "checkpoint.pt", self.state_dict())
         export_policy(self, self.run_dir / "policy.pt")
@@ -433,14 +460,16 @@ def open_run(cfg: TrainConfig, run_dir, resume: bool = False, expert=None, refer
     if ckpt.exists() or (run_dir / "log.csv").exists():
         raise CheckpointError(f"{run_dir} already holds a run; pass --resume to continue it or choose another "
                               "run directory")
+    trainer = Trainer(cfg, run_dir, expert=expert, reference=reference)
+    warm = trainer.warm_start(cfg.init_from) if cfg.init_from else None
     run_dir.mkdir(parents=True, exist_ok=True)
     write_json(run_dir / "config.json", cfg.to_json())
     write_json(run_dir / "meta.json", {"seed": cfg.seed, "versions": package_versions(), "git": git_revision(),
                                        "torch_threads": cfg.torch_threads, "cpu_count": os.cpu_count(),
                                        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                                        "differences_from_paper": cfg.differences_from_paper(),
-                                       "deviations": list(cfg.deviations)})
-    return Trainer(cfg, run_dir, expert=expert, reference=reference)
+                                       "deviations": list(cfg.deviations), "warm_start": warm})
+    return trainer
 
 
 def train(cfg: TrainConfig, run_dir, resume: bool = False, progress: bool = True, **kwargs) -> Trainer:

@@ -192,3 +192,32 @@ def test_command_line_keeps_the_config_files_deviations(tmp_path, monkeypatch):
     (tmp_path / "c.json").write_text(json.dumps(cfg))
     assert train_module.main(["--config", str(tmp_path / "c.json"), "--run-dir", str(tmp_path / "r")]) == 0
     assert seen["cfg"].deviations == ("a documented reason",)
+
+
+def test_warm_start_copies_the_networks_and_records_it(tmp_path, reference_expert):
+    ref = builtin_reference()
+    a = train(tiny_config(epochs=2), tmp_path / "a", progress=False, expert=reference_expert, reference=ref)
+    cfg = tiny_config(epochs=1, seed=7, speed_ratio=0.1, init_from=str(tmp_path / "a" / "checkpoint.pt"))
+    b = open_run(cfg, tmp_path / "b", expert=reference_expert, reference=ref)
+    for k, v in _weights(a).items():
+        assert torch.equal(v, _weights(b)[k]), k
+    for k, v in a.critic.state_dict().items():
+        if isinstance(v, torch.Tensor):
+            assert torch.equal(v, b.critic.state_dict()[k]), k
+    assert float(b.vail.beta) == float(a.vail.beta)
+    assert b.epoch == 0 and b.env_steps == 0
+    meta = json.loads((tmp_path / "b" / "meta.json").read_text())
+    assert meta["warm_start"]["epoch"] == 2 and meta["warm_start"]["loaded"] == ["policy", "critic", "vail"]
+    b.run(progress=False)
+    assert not torch.equal(_weights(a)["log_std"], _weights(b)["log_std"])
+
+    # an exported policy warm-starts the policy only
+    c = open_run(tiny_config(epochs=1, init_from=str(tmp_path / "a" / "policy.pt")), tmp_path / "c",
+                 expert=reference_expert, reference=ref)
+    assert json.loads((tmp_path / "c" / "meta.json").read_text())["warm_start"]["loaded"] == ["policy"]
+    c.envs.close()
+
+    wrong = tiny_config(epochs=1, policy_hidden=(8,), init_from=str(tmp_path / "a" / "checkpoint.pt"))
+    with pytest.raises(CheckpointError, match="policy_hidden"):
+        open_run(wrong, tmp_path / "d", expert=reference_expert, reference=ref)
+    assert not (tmp_path / "d").exists()
