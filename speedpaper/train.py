@@ -64,7 +64,7 @@ class TrainConfig:
     epochs: int = 4000
     steps_per_epoch: int = 5000
     steps_per_fit: int = 1000
-    num_envs: int = 8
+    num_envs: int = 8                   # the original steps 1 environment (1000 steps per fit)
     horizon: int = 1000
     physics: str = "faithful"
     speed_measure: str = "pelvis"
@@ -130,7 +130,8 @@ class TrainConfig:
         not_settings = {"name", "seed", "speed_ratio", "curriculum", "baseline", "speeds", "expert_data",
                         "reference", "init_from", "checkpoint_every", "eval_every", "torch_threads",
                         "deviations"}
-        paper, run = TrainConfig().to_json(), self.to_json()
+        paper = {**TrainConfig().to_json(), "num_envs": 1}   # the original steps one environment
+        run = self.to_json()
         return {k: {"paper": paper[k], "run": run[k]} for k in paper
                 if k not in not_settings and paper[k] != run[k]}
 

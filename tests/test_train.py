@@ -176,8 +176,9 @@ def test_evaluate_command_line(capsys):
 
 
 def test_differences_from_paper_lists_changed_settings_only():
-    assert TrainConfig().differences_from_paper() == {}
-    cfg = TrainConfig(lr_beta=1e-2, std0=0.2, speed_ratio=0.1, curriculum="random", seed=3, eval_every=10)
+    assert TrainConfig(num_envs=1).differences_from_paper() == {}
+    cfg = TrainConfig(num_envs=1, lr_beta=1e-2, std0=0.2, speed_ratio=0.1, curriculum="random", seed=3,
+                      eval_every=10)
     assert cfg.differences_from_paper() == {"lr_beta": {"paper": 1e-5, "run": 1e-2},
                                             "std0": {"paper": 0.5, "run": 0.2}}
 
