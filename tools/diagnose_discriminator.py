@@ -73,3 +73,21 @@ for i, n in enumerate(layout.OBS_NAMES[:layout.KINEMATIC_OBS_DIM - layout.NV]):
     at = lambda x: float(np.mean((x <= lo + tol) | (x >= hi - tol)))
     if at(P[:, i]) > 0.01 or at(E[:, i]) > 0.01:
         print("  %-22s range [%+.3f, %+.3f]  %.2f / %.2f" % (n, lo, hi, at(P[:, i]), at(E[:, i])))
+
+# (5) what fixing the posture would earn: mean change of r_disc per step when one feature of the policy's
+#     states (or all positions / all velocities, from the same expert frames) is replaced by expert values
+rng = np.random.default_rng(0)
+base = np.mean([v.reward(P, g).mean() for _ in range(5)])
+def gain(X):
+    return np.mean([v.reward(X, g).mean() for _ in range(5)]) - base
+idx = rng.integers(len(E), size=len(P))
+n_pos = layout.KINEMATIC_OBS_DIM - layout.NV
+X = P.copy(); X[:, :n_pos] = E[idx, :n_pos]
+print("r_disc gain per step, all positions from expert frames: %+.3f" % gain(X))
+X = P.copy(); X[:, n_pos:] = E[idx, n_pos:]
+print("r_disc gain per step, all velocities from expert frames: %+.3f" % gain(X))
+single = []
+for i, n in enumerate(names):
+    X = P.copy(); X[:, i] = E[rng.integers(len(E), size=len(P)), i]
+    single.append((gain(X), n))
+print("largest single-feature gains:", ", ".join("%s %+.3f" % (n, d) for d, n in sorted(single, reverse=True)[:5]))
