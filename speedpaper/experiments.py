@@ -395,8 +395,11 @@ class RewardTable:
     latex: str
 
 
-def reward_table(evaluations: dict, digits: dict | None = None) -> RewardTable:
+def reward_table(evaluations: dict, digits: dict | None = None, budgets: dict | None = None) -> RewardTable:
     """Table I from ``{λ: Evaluation or None}`` (None: agent not trained).
+
+    ``budgets``: ``{λ: env steps the agent was trained for}``, shown as a "Training (M steps)" column so that rows
+    trained for less than the paper's 20 M steps say so.
 
     The paper's rule: a configuration whose episodes hold **no valid stride** (no gait cycle of >= 60 steps, at
     any speed or trial) has no joint-angle metrics: its joint columns show "–" and it is *excluded*; its speed
@@ -410,6 +413,8 @@ def reward_table(evaluations: dict, digits: dict | None = None) -> RewardTable:
         ev = evaluations[lam]
         lam_f = round(float(lam), 1)
         r = {"speed_ratio": lam_f, "disc_ratio": round(1.0 - lam_f, 1)}
+        budget = (budgets or {}).get(lam)
+        r["env_steps"] = int(budget) if budget is not None and ev is not None else np.nan
         if ev is None:
             r.update(status="not trained", trials=0, trials_with_strides=0, n_strides=0)
             for m, _, _ in CRITERIA:
@@ -456,6 +461,9 @@ def reward_table(evaluations: dict, digits: dict | None = None) -> RewardTable:
         **{label: [cell(r, m) for _, r in values.iterrows()] for m, label, _ in CRITERIA},
         "Status": values["status"].tolist(),
     })
+    if budgets is not None:
+        disp.insert(len(disp.columns) - 1, "Training (M steps)",
+                    [f"{v / 1e6:.1f}" if np.isfinite(v) else "" for v in values["env_steps"].astype(float)])
     lines = [r"\begin{tabular}{|c|c|c|c|c|c|}", r"\hline",
              r"\multicolumn{2}{|c|}{Reward ratio} & \multicolumn{2}{c|}{Target vs.\ measured speed} & "
              r"\multicolumn{2}{c|}{Ground truth vs.\ measured joint angle} \\", r"\hline",

@@ -61,6 +61,11 @@ def test_reward_table_exclusion_rule_and_best():
     assert d.loc["0.7", "Speed RMSE (m/s)"] == "not trained"
     assert r"\textbf{" in t.latex and "--" in t.latex and t.latex.count(r"\hline") == 3 + len(evs)
     assert v.loc[0.4, "paper_joint_rmse"] == "–" and v.loc[0.1, "paper_joint_rmse"] == "3.86 ± 0.07"
+    assert "Training (M steps)" not in t.display
+    b = ex.reward_table(evs, budgets={0.0: 14_000_000, 0.5: 20_000_000, 0.7: 5})
+    bd = b.display.set_index("Speed")["Training (M steps)"]
+    assert bd["0"] == "14.0" and bd["0.5"] == "20.0" and bd["0.1"] == "" and bd["0.7"] == ""
+    assert b.values.set_index("speed_ratio").loc[0.0, "env_steps"] == 14_000_000
 
 
 def test_reward_table_partial_strides_is_included():
