@@ -463,7 +463,7 @@ def reward_table(evaluations: dict, digits: dict | None = None, budgets: dict | 
     })
     if budgets is not None:
         disp.insert(len(disp.columns) - 1, "Training (M steps)",
-                    [f"{v / 1e6:.1f}" if np.isfinite(v) else "" for v in values["env_steps"].astype(float)])
+                    [f"{v / 1e6:.3g}" if np.isfinite(v) else "" for v in values["env_steps"].astype(float)])
     lines = [r"\begin{tabular}{|c|c|c|c|c|c|}", r"\hline",
              r"\multicolumn{2}{|c|}{Reward ratio} & \multicolumn{2}{c|}{Target vs.\ measured speed} & "
              r"\multicolumn{2}{c|}{Ground truth vs.\ measured joint angle} \\", r"\hline",

@@ -64,7 +64,7 @@ def test_reward_table_exclusion_rule_and_best():
     assert "Training (M steps)" not in t.display
     b = ex.reward_table(evs, budgets={0.0: 14_000_000, 0.5: 20_000_000, 0.7: 5})
     bd = b.display.set_index("Speed")["Training (M steps)"]
-    assert bd["0"] == "14.0" and bd["0.5"] == "20.0" and bd["0.1"] == "" and bd["0.7"] == ""
+    assert bd["0"] == "14" and bd["0.5"] == "20" and bd["0.1"] == "" and bd["0.7"] == ""
     assert b.values.set_index("speed_ratio").loc[0.0, "env_steps"] == 14_000_000
 
 
