@@ -357,11 +357,13 @@ class Trainer:
         applied. Returns what was loaded and from which epoch."""
         state = load_checkpoint(path)
         source = state.get("config", {})
-        for part, field_name in (("policy", "policy_hidden"), ("critic", "critic_hidden"), ("vail", "disc_hidden")):
+        ours = self.cfg.to_json()
+        for part, field_name in (("policy", "policy_hidden"), ("critic", "critic_hidden"), ("vail", "disc_hidden"),
+                                 ("vail", "z_dim")):
             theirs = source.get(field_name)
-            if part in state and theirs is not None and tuple(theirs) != tuple(getattr(self.cfg, field_name)):
-                raise CheckpointError(f"{path}: init_from has {field_name}={list(theirs)}, this run "
-                                      f"{list(getattr(self.cfg, field_name))}; warm starts need the same network sizes")
+            if part in state and theirs is not None and theirs != ours[field_name]:
+                raise CheckpointError(f"{path}: init_from has {field_name}={theirs}, this run "
+                                      f"{ours[field_name]}; warm starts need the same network sizes")
         if "policy" not in state:
             raise CheckpointError(f"{path}: init_from holds no 'policy' (expected a checkpoint.pt or policy.pt)")
         loaded = ["policy"]
@@ -369,7 +371,7 @@ class Trainer:
         if "critic" in state:
             self.critic.load_state_dict(state["critic"])
             loaded.append("critic")
-        if "vail" in state and source.get("z_dim", self.cfg.z_dim) == self.cfg.z_dim:
+        if "vail" in state:
             self.vail.load_state_dict(state["vail"])
             loaded.append("vail")
         return {"path": str(path), "epoch": int(state.get("epoch", 0)), "env_steps": int(state.get("env_steps", 0)),
@@ -462,7 +464,11 @@ def open_run(cfg: TrainConfig, run_dir, resume: bool = False, expert=None, refer
         raise CheckpointError(f"{run_dir} already holds a run; pass --resume to continue it or choose another "
                               "run directory")
     trainer = Trainer(cfg, run_dir, expert=expert, reference=reference)
-    warm = trainer.warm_start(cfg.init_from) if cfg.init_from else None
+    try:
+        warm = trainer.warm_start(cfg.init_from) if cfg.init_from else None
+    except Exception:
+        trainer.envs.close()
+        raise
     run_dir.mkdir(parents=True, exist_ok=True)
     write_json(run_dir / "config.json", cfg.to_json())
     write_json(run_dir / "meta.json", {"seed": cfg.seed, "versions": package_versions(), "git": git_revision(),
