@@ -5,6 +5,7 @@
     python -m speedpaper.bench train    # one training epoch of 5000 steps, time split
     python -m speedpaper.bench update   # one fit's update time against its arithmetic floor
     python -m speedpaper.bench profiles --policy runs/optimal/policy.pt   # same policy, both profiles
+    python -m speedpaper.bench noise    # zero-mean policies of several stds: steps to fall, time at joint limits
 
 All rates are measured side by side in one process on this machine; ratios are against the
 single-core raw ``mj_step`` ceiling of the same model and profile (one env step = n_substeps mj_steps).
@@ -184,10 +185,50 @@ def bench_profiles(policy_path: str, episodes: int = 24, speeds=(0.85, 1.25, 1.6
                   f"{m[2]:10.3f} ± {sd[2]:5.3f}")
 
 
+def time_at_joint_limits(model: mujoco.MjModel, positions: np.ndarray, tol: float = 0.02) -> dict:
+    """Fraction of rows of ``positions`` (T, 17: the observation's joint positions, layout.OBS_NAMES order) within
+    ``tol`` x range of a limited joint's stop, or beyond it, per joint name."""
+    out = {}
+    for i, name in enumerate(layout.OBS_NAMES[:layout.KINEMATIC_OBS_DIM - layout.NV]):
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name[2:])
+        if j < 0 or not model.jnt_limited[j]:
+            continue
+        lo, hi = model.jnt_range[j]
+        x = positions[:, i]
+        out[name[2:]] = float(np.mean((x <= lo + tol * (hi - lo)) | (x >= hi - tol * (hi - lo))))
+    return out
+
+
+def bench_noise(stds=(0.5, 0.2, 0.1, 0.0), episodes: int = 60, physics: str = "fast") -> None:
+    """Zero-mean Gaussian policies of each std (ctrl units) from reference states: mean steps to a fall and the
+    time knees and ankles spend on their stops (what exploration noise alone does to the body)."""
+    from .env import WalkEnv
+
+    model = load_model(physics)
+    print(f"# zero-mean policy, {episodes} episodes of <= 200 steps from reference states, physics={physics}")
+    for std in stds:
+        env = WalkEnv(physics=physics)
+        rng = np.random.default_rng(0)
+        lengths, positions = [], []
+        for ep in range(episodes):
+            env.reset(seed=ep)
+            for t in range(200):
+                obs, _, terminated, _, _ = env.step(rng.normal(0.0, std, layout.ACTION_DIM) if std else
+                                                    np.zeros(layout.ACTION_DIM))
+                positions.append(obs[:layout.KINEMATIC_OBS_DIM - layout.NV])
+                if terminated:
+                    break
+            lengths.append(t + 1)
+        env.close()
+        at = time_at_joint_limits(model, np.array(positions))
+        print(f"std {std:4.2f}: steps to fall {np.mean(lengths):5.1f}; time at limits " +
+              ", ".join(f"{k} {at[k]:.2f}" for k in ("knee_angle_r", "ankle_angle_r", "knee_angle_l", "ankle_angle_l")))
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog="python -m speedpaper.bench", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("what", choices=["env", "physics", "train", "update", "profiles"])
+    parser.add_argument("what", choices=["env", "physics", "train", "update", "profiles", "noise"])
     parser.add_argument("--physics", default="faithful", help="profile for `train` and `update`")
     parser.add_argument("--num-envs", type=int, default=None, help="batched envs for `train` (8) and `update` (20)")
     parser.add_argument("--fvp-subsample", type=int, default=None,
@@ -198,6 +239,8 @@ def main(argv=None) -> None:
         bench_env()
     elif args.what == "physics":
         bench_physics()
+    elif args.what == "noise":
+        bench_noise()
     elif args.what == "profiles":
         if not args.policy:
             parser.error("profiles needs --policy PATH (e.g. runs/optimal/policy.pt)")

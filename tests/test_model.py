@@ -101,3 +101,21 @@ def test_profiles():
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST and m.opt.timestep == 0.001
     with pytest.raises(ValueError, match="physics profile 'rk5'"):
         get_profile("rk5")
+
+
+def test_time_at_joint_limits_counts_stops_only():
+    import numpy as np
+
+    from speedpaper import layout
+    from speedpaper.bench import time_at_joint_limits
+    from speedpaper.model import load_model
+
+    model = load_model("fast")
+    n_pos = layout.KINEMATIC_OBS_DIM - layout.NV
+    q = np.zeros((4, n_pos))
+    knee = layout.OBS_NAMES.index("q_knee_angle_l")
+    q[:2, knee] = 0.2                    # beyond the +0.1745 rad stop
+    q[2, knee] = -1.0                    # mid-range
+    at = time_at_joint_limits(model, q)
+    assert at["knee_angle_l"] == 0.5
+    assert at["hip_flexion_r"] == 0.0 and "pelvis_tilt" not in at   # unlimited root joints are skipped

@@ -4,8 +4,10 @@
 
 Rolls out the run's exported policy at 1.25 m/s (8 stochastic episodes, fast physics), then prints
 (1) the imitation reward of its current discriminator on policy vs expert states (mean, SD, 10th/90th percentile,
-averaged over 5 noise draws) and (2) the per-feature separability of policy vs expert states (Mann-Whitney AUC,
-largest first) with each feature's mean +- SD.
+averaged over 5 noise draws), (2) the per-feature separability of policy vs expert states (Mann-Whitney AUC,
+largest first) with each feature's mean +- SD, (3) D's saliency per feature, (4) the time each joint spends on
+its stops, (5) how much r_disc per step the policy would gain if one feature (or all positions / velocities)
+took expert values.
 """
 import sys
 
@@ -19,6 +21,8 @@ from speedpaper.agents import VAIL
 from speedpaper import pretrained
 from speedpaper.evaluate import run_episodes
 from speedpaper.synth import default_expert_data
+from speedpaper.bench import time_at_joint_limits
+from speedpaper.model import load_model
 run = sys.argv[1]
 st = load_checkpoint(f"{run}/checkpoint.pt")
 cfg = st["config"]
@@ -59,20 +63,13 @@ for i in order[:12]:
     print("  %-22s %.4f" % (names[i], grad[i]))
 print("  share of saliency on positions %.2f, on velocities %.2f" % (grad[:n_pos].sum() / grad.sum(), grad[n_pos:].sum() / grad.sum()))
 
-# (4) joint limits: fraction of the policy's alive steps within 2 % of the range (or beyond it), per joint
-from speedpaper.model import load_model
-import mujoco as _mj
-m = load_model("fast")
+# (4) joint limits: fraction of the alive steps within 2 % of the range (or beyond it), per joint
+at_p = time_at_joint_limits(load_model("fast"), P[:, :n_pos])
+at_e = time_at_joint_limits(load_model("fast"), E[:, :n_pos])
 print("time at joint limits (policy / expert), joints with any:")
-for i, n in enumerate(layout.OBS_NAMES[:layout.KINEMATIC_OBS_DIM - layout.NV]):
-    j = _mj.mj_name2id(m, _mj.mjtObj.mjOBJ_JOINT, n[2:])
-    if j < 0 or not m.jnt_limited[j]:
-        continue
-    lo, hi = m.jnt_range[j]
-    tol = 0.02 * (hi - lo)
-    at = lambda x: float(np.mean((x <= lo + tol) | (x >= hi - tol)))
-    if at(P[:, i]) > 0.01 or at(E[:, i]) > 0.01:
-        print("  %-22s range [%+.3f, %+.3f]  %.2f / %.2f" % (n, lo, hi, at(P[:, i]), at(E[:, i])))
+for joint in at_p:
+    if at_p[joint] > 0.01 or at_e[joint] > 0.01:
+        print("  %-22s %.2f / %.2f" % (joint, at_p[joint], at_e[joint]))
 
 # (5) what fixing the posture would earn: mean change of r_disc per step when one feature of the policy's
 #     states (or all positions / all velocities, from the same expert frames) is replaced by expert values
@@ -81,7 +78,6 @@ base = np.mean([v.reward(P, g).mean() for _ in range(5)])
 def gain(X):
     return np.mean([v.reward(X, g).mean() for _ in range(5)]) - base
 idx = rng.integers(len(E), size=len(P))
-n_pos = layout.KINEMATIC_OBS_DIM - layout.NV
 X = P.copy(); X[:, :n_pos] = E[idx, :n_pos]
 print("r_disc gain per step, all positions from expert frames: %+.3f" % gain(X))
 X = P.copy(); X[:, n_pos:] = E[idx, n_pos:]
