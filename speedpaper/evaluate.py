@@ -4,7 +4,8 @@ At each target speed: ``trials`` × ``episodes`` episodes of at most ``horizon``
 policy (as the paper), all run in one batched simulation. Per trial and speed we record the fall rate,
 the mean forward speed over all steps, and the left-leg sagittal joint angles (hip flexion, knee, ankle,
 degrees, biomechanics convention: flexion / dorsiflexion positive), segmented into gait cycles at the
-local minima of the hip flexion angle (strides < 60 steps discarded), resampled and averaged; the mean
+local minima of the hip flexion angle (strides < 60 steps discarded; their durations give the stride time, s),
+resampled and averaged (the mean cycle's peak-to-peak range is each joint's range of motion, deg); the mean
 cycle is compared with the synthetic expert cycle at that speed (RMSE in degrees, R²). Speed tracking
 compares the 13 targets with the measured means (RMSE m/s, R²). Trial-level numbers are then reported
 as mean ± SD over the trials.
@@ -18,6 +19,7 @@ import pandas as pd
 import torch
 
 from . import layout, metrics
+from .model import get_profile as physics_profile
 from .vec_env import WalkVecEnv
 
 EVAL_JOINTS = ("hip_flexion", "knee_angle", "ankle_angle")
@@ -96,14 +98,34 @@ def joint_angles_deg(qpos: np.ndarray, side: str = "l") -> dict[str, np.ndarray]
             for j in EVAL_JOINTS}
 
 
+def episode_strides(rollouts: Rollouts, i: int, side: str = "l", min_length: int = 60) -> list[tuple[int, int]]:
+    """Gait cycles ``(start, stop)`` (control steps) of episode ``i``, cut at ``side``'s hip-flexion minima."""
+    L = int(rollouts.lengths[i])
+    if L < 2 * min_length:
+        return []
+    hip = joint_angles_deg(rollouts.qpos[:L, i], side)["hip_flexion"]
+    return list(metrics.segment_cycles(hip, min_length=min_length))
+
+
 def episode_cycles(rollouts: Rollouts, i: int, side: str = "l", min_length: int = 60) -> dict[str, np.ndarray]:
     """Resampled gait cycles (n_cycles, N_POINTS) per joint, in degrees, of episode ``i``."""
-    L = int(rollouts.lengths[i])
-    angles = joint_angles_deg(rollouts.qpos[:L, i], side)
-    if L < 2 * min_length:
+    cycles = episode_strides(rollouts, i, side, min_length)
+    if not cycles:
         return {j: np.zeros((0, N_POINTS)) for j in EVAL_JOINTS}
-    cycles = metrics.segment_cycles(angles["hip_flexion"], min_length=min_length)
+    angles = joint_angles_deg(rollouts.qpos[:int(rollouts.lengths[i]), i], side)
     return {j: metrics.resample_cycles(angles[j], cycles, N_POINTS) for j in EVAL_JOINTS}
+
+
+def stride_times(rollouts: Rollouts, episodes, control_dt: float, side: str = "l", min_length: int = 60
+                 ) -> np.ndarray:
+    """Durations (s) of every valid stride of ``episodes``: cycle length in control steps × ``control_dt``."""
+    return np.array([(e - s) * control_dt for i in episodes for s, e in episode_strides(rollouts, i, side,
+                                                                                         min_length)])
+
+
+def range_of_motion(cycle: dict) -> dict:
+    """Peak-to-peak range (deg) of each joint's mean cycle, ``{joint: (N_POINTS,) deg}`` → ``{joint: deg}``."""
+    return {j: float(np.ptp(c)) for j, c in cycle.items()}
 
 
 def mean_cycle(rollouts: Rollouts, episodes, side: str = "l", min_length: int = 60
@@ -135,6 +157,7 @@ def evaluate_policy(policy, ground_truth: dict, speeds=layout.PAPER_SPEEDS, tria
 
     ``speed_measure`` is passed to :func:`run_episodes` (use the agent's training setting)."""
     speeds = tuple(round(float(s), 2) for s in speeds)
+    dt = physics_profile(physics).control_dt
     rows, trial_rows, mean_cycles = [], [], {}
     for trial in range(trials):
         targets = np.repeat(speeds, episodes)
@@ -146,9 +169,13 @@ def evaluate_policy(policy, ground_truth: dict, speeds=layout.PAPER_SPEEDS, tria
             steps = np.concatenate([ro.speed[:ro.lengths[i], i] for i in idx])
             measured.append(float(steps.mean()))
             agent, n_cycles = mean_cycle(ro, idx, side, min_stride)
+            durations = stride_times(ro, idx, dt, side, min_stride)
             row = {"trial": trial, "target_speed": v, "measured_speed": measured[-1],
                    "fall_rate": float(np.mean([ro.fell[i] for i in idx])),
-                   "mean_length": float(np.mean([ro.lengths[i] for i in idx])), "n_cycles": n_cycles}
+                   "mean_length": float(np.mean([ro.lengths[i] for i in idx])), "n_cycles": n_cycles,
+                   "stride_time_s": float(durations.mean()) if len(durations) else np.nan}
+            if n_cycles:
+                row.update({f"rom_{j}": r for j, r in range_of_motion(agent).items()})
             if n_cycles and v in ground_truth:
                 mean_cycles[(trial, v)] = agent
                 cmp = metrics.compare_joint_curves(agent, ground_truth[v], joints=EVAL_JOINTS)
@@ -165,6 +192,21 @@ def evaluate_policy(policy, ground_truth: dict, speeds=layout.PAPER_SPEEDS, tria
                            "fall_rate": per["fall_rate"].mean(), "speeds_walking": int(walking),
                            "speeds_with_cycles": int((per["n_cycles"] > 0).sum())})
     return Evaluation(pd.DataFrame(rows), pd.DataFrame(trial_rows), mean_cycles)
+
+
+def gait_shape_table(ev: Evaluation, ground_truth: dict, expert_stride_s: dict | None = None) -> pd.DataFrame:
+    """Per target speed: the agent's mean stride time (s) and the range of motion (deg) of its mean cycle per
+    joint, averaged over trials, beside the ground truth's range of motion and (if given) the expert data's
+    stride time ``{speed: s}``. A gait that shuffles shows short strides and small hip ranges."""
+    per = ev.per_speed
+    cols = ["stride_time_s"] + [f"rom_{j}" for j in EVAL_JOINTS]
+    out = per.groupby("target_speed")[[c for c in cols if c in per]].mean()
+    for j in EVAL_JOINTS:
+        out[f"truth_rom_{j}"] = [float(np.ptp(ground_truth[v][j])) if v in ground_truth else np.nan
+                                 for v in out.index]
+    if expert_stride_s is not None:
+        out["truth_stride_time_s"] = [expert_stride_s.get(v, np.nan) for v in out.index]
+    return out
 
 
 def quick_evaluation(policy, target_speed: float, cfg, reference, seed: int = 0, episodes: int = 4,
@@ -199,6 +241,7 @@ def main(argv=None) -> int:
 
     from .experiments import agent_context, ground_truth
     from .pretrained import load_file
+    from .synth import default_expert_data, expert_stride_times
 
     p = argparse.ArgumentParser(prog="python -m speedpaper.evaluate", description=main.__doc__)
     p.add_argument("policy", help="exported policy (.pt), e.g. runs/optimal/policy.pt")
@@ -222,6 +265,10 @@ def main(argv=None) -> int:
             "rmse_ankle_angle", "joint_rmse"]
     per = ev.per_speed.groupby("target_speed")[[c for c in cols if c in ev.per_speed]].mean()
     print(per.round(3).to_string())
+    print("# gait shape, agent vs the synthetic expert data: stride time (s) and range of motion (deg) of the mean "
+          "cycle")
+    print(gait_shape_table(ev, ground_truth(args.speeds), expert_stride_times(default_expert_data()))
+          .round(2).to_string())
     print(ev.summary().round(3).to_string())
     return 0
 

@@ -707,6 +707,21 @@ def expert_reference_cycles(expert: ExpertData, side: str = "l", joints=EVAL_JOI
     return out
 
 
+def expert_stride_times(expert: ExpertData, side: str = "l", control_dt: float = 0.01) -> dict:
+    """Mean stride duration (s) per speed of the expert data, heel strike to heel strike of ``side``:
+    ``{speed: s}``. The states are sampled at the control rate (``control_dt`` s, 100 Hz)."""
+    if side not in ("r", "l"):
+        raise ValueError(f"side={side!r}: expected 'r' or 'l'")
+    periodic = bool(expert.meta.get("periodic_segments", True))
+    out = {}
+    for v in expert.speeds:
+        segs = [tuple(int(x) for x in s) for s in expert.segments(v)]
+        cyc = _cycles(segs, expert.heel_strikes(v, side), periodic)
+        out[v] = float(np.mean([len(_cycle_index(s, e, w, segs)) for s, e, w in cyc]) * control_dt) if cyc \
+            else float("nan")
+    return out
+
+
 def ground_truth_cycles(speeds=PAPER_SPEEDS, expert: ExpertData | None = None, side: str = "l",
                         segmentation: str = "hip_minima", n_points: int = N_PHASE) -> dict:
     """The evaluation's ground truth: ``{speed: {joint: (n_points,) deg}}``, the synthetic expert data's mean

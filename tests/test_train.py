@@ -173,6 +173,7 @@ def test_evaluate_command_line(capsys):
                  "1.25", "--horizon", "150"]) == 0
     out = capsys.readouterr().out
     assert "epoch" in out and "speed_rmse" in out and "1.25" in out
+    assert "stride_time_s" in out and "truth_rom_hip_flexion" in out and "truth_stride_time_s" in out
 
 
 def test_differences_from_paper_lists_changed_settings_only():
