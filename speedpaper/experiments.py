@@ -289,6 +289,28 @@ def evaluate_agents(agents, profile: str = "paper", retrain: bool = False, cache
             for n, a in agents.items()}
 
 
+def gait_shape(evaluations: dict, expert_data: str | None = None) -> pd.DataFrame:
+    """Per agent and target speed: stride time (s) and range of motion (deg) of the mean left-leg cycle,
+    beside the synthetic expert data's (:func:`speedpaper.evaluate.gait_shape_table`); None evaluations skipped.
+    Columns: agent, target_speed, stride_time_s, rom_<joint>, truth_rom_<joint>, truth_stride_time_s."""
+    from .evaluate import gait_shape_table
+    from .synth import ExpertData, default_expert_data, expert_stride_times
+
+    expert = ExpertData.load(expert_data) if expert_data else default_expert_data()
+    stride_s = expert_stride_times(expert)
+    frames = []
+    for name, ev in evaluations.items():
+        if ev is None:
+            continue
+        speeds = sorted(ev.per_speed["target_speed"].unique())
+        table = gait_shape_table(ev, ground_truth(speeds, expert_data), stride_s).reset_index()
+        frames.append(table.assign(agent=name))
+    if not frames:
+        return pd.DataFrame()
+    out = pd.concat(frames, ignore_index=True)
+    return out[["agent"] + [c for c in out.columns if c != "agent"]]
+
+
 def per_trial_joint_rmse(ev: Evaluation) -> pd.DataFrame:
     """Per trial (rows) and joint (columns ``hip_flexion`` ...): RMSE (deg) averaged over the speeds with a valid
     stride (NaN where a trial has none)."""

@@ -223,3 +223,20 @@ def test_available_agent_never_trains_in_paper(monkeypatch):
     assert results.available_agent("random", "paper", notice=said.append) is None
     assert "make paper RETRAIN=1" in said[0] and "'random'" in said[0]
     assert results.canonical_agent("ratio_0.5") == "optimal" and results.canonical_agent("ratio_0.8") == "ratio_0.8"
+
+
+# -- gait shape ---------------------------------------------------------------------------------------------
+def test_gait_shape_puts_the_agent_beside_the_expert_data():
+    ev = fake_evaluation(0.1, 0.9, 10.0, 0.5)
+    ev.per_speed["stride_time_s"] = 0.8
+    for k, j in enumerate(EVAL_JOINTS):
+        ev.per_speed[f"rom_{j}"] = 10.0 * (k + 1)
+    table = ex.gait_shape({"optimal": ev, "baseline": None})
+    assert list(table["agent"].unique()) == ["optimal"] and list(table["target_speed"]) == list(SPEEDS)
+    np.testing.assert_allclose(table["stride_time_s"], 0.8)
+    np.testing.assert_allclose(table["rom_knee_angle"], 20.0)
+    gt = ex.ground_truth(SPEEDS)
+    np.testing.assert_allclose(table["truth_rom_hip_flexion"], [np.ptp(gt[v]["hip_flexion"]) for v in SPEEDS])
+    assert (table["truth_rom_knee_angle"] > 40).all()          # a walking knee flexes by more than 40 deg
+    assert table["truth_stride_time_s"].between(0.8, 1.5).all()
+    assert ex.gait_shape({"baseline": None}).empty
