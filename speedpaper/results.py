@@ -58,13 +58,14 @@ class Profile:
 
 
 PROFILES = {
-    # Paper budget (4000 x 5000 steps) and hyper-parameters; the speed settings of configs/optimal_fast.json:
-    # `fast` physics (same policy metrics as `faithful` within their spread: `python -m speedpaper.bench
-    # profiles`), 20 batched environments, Fisher products on every 5th state, and the bottleneck multiplier's
-    # dual-ascent rate lr_beta 1e-2 instead of 1e-5 (README, "Deviations"; issue 5).
+    # Paper budget (4000 x 5000 steps) and hyper-parameters (the original's lr_beta 1e-5 included), with the
+    # speed settings of configs/optimal_fast.json: `fast` physics (same policy metrics as `faithful` within
+    # their spread: `python -m speedpaper.bench profiles`), 20 batched environments, Fisher products on every
+    # 5th state; one learning deviation: initial policy std 0.2 instead of 0.5 (README, "Deviations"; issue 5:
+    # with 0.5 every agent leant on its joint limits and none walked).
     "paper": Profile("paper", layout.PAPER_SPEEDS, trials=5, episodes=3, horizon=1000, chirp_episodes=10,
                      chirp_duration=50.0,
-                     train=dict(physics="fast", num_envs=20, fvp_subsample=5, lr_beta=1e-2, eval_every=25,
+                     train=dict(physics="fast", num_envs=20, fvp_subsample=5, std0=0.2, eval_every=25,
                                 checkpoint_every=10)),
     "smoke": Profile("smoke", (0.85, 1.25, 1.65), trials=2, episodes=1, horizon=150, chirp_episodes=2,
                      chirp_duration=3.0,
