@@ -123,7 +123,7 @@ def get_agent(name: str, profile: str = "paper", retrain: bool = False, progress
 # -- agents for `make paper`: never train for hours unless asked -----------------------------------------------
 #: Measured wall time of one paper-size epoch (5000 env steps) on the 2-core reference machine:
 #: the shipped optimal run (physics "fast", 20 envs, fvp_subsample 5) took 7,312 s for 4000 epochs, 1.83 s/epoch
-#: (training/optimal/log.csv, wall_s); the default RK4 physics is slower.
+#: (training/optimal_std0.5/log.csv, wall_s); the default RK4 physics is slower.
 SECONDS_PER_EPOCH = 1.83
 
 
