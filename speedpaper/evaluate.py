@@ -107,20 +107,23 @@ def episode_strides(rollouts: Rollouts, i: int, side: str = "l", min_length: int
     return list(metrics.segment_cycles(hip, min_length=min_length))
 
 
-def episode_cycles(rollouts: Rollouts, i: int, side: str = "l", min_length: int = 60) -> dict[str, np.ndarray]:
-    """Resampled gait cycles (n_cycles, N_POINTS) per joint, in degrees, of episode ``i``."""
-    cycles = episode_strides(rollouts, i, side, min_length)
+def episode_cycles(rollouts: Rollouts, i: int, side: str = "l", min_length: int = 60, strides=None
+                   ) -> dict[str, np.ndarray]:
+    """Resampled gait cycles (n_cycles, N_POINTS) per joint, in degrees, of episode ``i`` (``strides``: its
+    :func:`episode_strides` if already computed)."""
+    cycles = episode_strides(rollouts, i, side, min_length) if strides is None else strides
     if not cycles:
         return {j: np.zeros((0, N_POINTS)) for j in EVAL_JOINTS}
     angles = joint_angles_deg(rollouts.qpos[:int(rollouts.lengths[i]), i], side)
     return {j: metrics.resample_cycles(angles[j], cycles, N_POINTS) for j in EVAL_JOINTS}
 
 
-def stride_times(rollouts: Rollouts, episodes, control_dt: float, side: str = "l", min_length: int = 60
-                 ) -> np.ndarray:
-    """Durations (s) of every valid stride of ``episodes``: cycle length in control steps × ``control_dt``."""
-    return np.array([(e - s) * control_dt for i in episodes for s, e in episode_strides(rollouts, i, side,
-                                                                                         min_length)])
+def stride_times(rollouts: Rollouts, episodes, control_dt: float, side: str = "l", min_length: int = 60,
+                 strides: dict | None = None) -> np.ndarray:
+    """Durations (s) of every valid stride of ``episodes``: cycle length in control steps × ``control_dt``
+    (``strides``: ``{episode: episode_strides(...)}`` if already computed)."""
+    strides = strides or {i: episode_strides(rollouts, i, side, min_length) for i in episodes}
+    return np.array([(e - s) * control_dt for i in episodes for s, e in strides[i]])
 
 
 def range_of_motion(cycle: dict) -> dict:
@@ -128,10 +131,12 @@ def range_of_motion(cycle: dict) -> dict:
     return {j: float(np.ptp(c)) for j, c in cycle.items()}
 
 
-def mean_cycle(rollouts: Rollouts, episodes, side: str = "l", min_length: int = 60
+def mean_cycle(rollouts: Rollouts, episodes, side: str = "l", min_length: int = 60, strides: dict | None = None
                ) -> tuple[dict[str, np.ndarray] | None, int]:
-    """(mean resampled gait cycle per joint in degrees, number of strides) over ``episodes``; None without one."""
-    cyc = [episode_cycles(rollouts, i, side, min_length) for i in episodes]
+    """(mean resampled gait cycle per joint in degrees, number of strides) over ``episodes``; None without one.
+    ``strides``: ``{episode: episode_strides(...)}`` if already computed."""
+    strides = strides or {}
+    cyc = [episode_cycles(rollouts, i, side, min_length, strides.get(i)) for i in episodes]
     stacked = {j: np.concatenate([c[j] for c in cyc]) for j in EVAL_JOINTS}
     n = len(stacked["hip_flexion"])
     return ({j: stacked[j].mean(axis=0) for j in EVAL_JOINTS} if n else None), n
@@ -168,8 +173,9 @@ def evaluate_policy(policy, ground_truth: dict, speeds=layout.PAPER_SPEEDS, tria
             idx = range(k * episodes, (k + 1) * episodes)
             steps = np.concatenate([ro.speed[:ro.lengths[i], i] for i in idx])
             measured.append(float(steps.mean()))
-            agent, n_cycles = mean_cycle(ro, idx, side, min_stride)
-            durations = stride_times(ro, idx, dt, side, min_stride)
+            strides = {i: episode_strides(ro, i, side, min_stride) for i in idx}
+            agent, n_cycles = mean_cycle(ro, idx, side, min_stride, strides)
+            durations = stride_times(ro, idx, dt, side, min_stride, strides)
             row = {"trial": trial, "target_speed": v, "measured_speed": measured[-1],
                    "fall_rate": float(np.mean([ro.fell[i] for i in idx])),
                    "mean_length": float(np.mean([ro.lengths[i] for i in idx])), "n_cycles": n_cycles,
