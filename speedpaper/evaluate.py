@@ -245,9 +245,8 @@ def main(argv=None) -> int:
     """``python -m speedpaper.evaluate POLICY.pt`` — the paper's protocol on an exported policy, printed."""
     import argparse
 
-    from .experiments import agent_context, ground_truth
+    from .experiments import agent_context, gait_shape, ground_truth
     from .pretrained import load_file
-    from .synth import default_expert_data, expert_stride_times
 
     p = argparse.ArgumentParser(prog="python -m speedpaper.evaluate", description=main.__doc__)
     p.add_argument("policy", help="exported policy (.pt), e.g. runs/optimal/policy.pt")
@@ -273,8 +272,7 @@ def main(argv=None) -> int:
     print(per.round(3).to_string())
     print("# gait shape, agent vs the synthetic expert data: stride time (s) and range of motion (deg) of the mean "
           "cycle")
-    print(gait_shape_table(ev, ground_truth(args.speeds), expert_stride_times(default_expert_data()))
-          .round(2).to_string())
+    print(gait_shape({args.policy: ev}).drop(columns="agent").set_index("target_speed").round(2).to_string())
     print(ev.summary().round(3).to_string())
     return 0
 

@@ -717,8 +717,7 @@ def expert_stride_times(expert: ExpertData, side: str = "l", control_dt: float =
     for v in expert.speeds:
         segs = [tuple(int(x) for x in s) for s in expert.segments(v)]
         cyc = _cycles(segs, expert.heel_strikes(v, side), periodic)
-        out[v] = float(np.mean([len(_cycle_index(s, e, w, segs)) for s, e, w in cyc]) * control_dt) if cyc \
-            else float("nan")
+        out[v] = float(np.mean([e - s for s, e, _ in cyc]) * control_dt) if cyc else float("nan")
     return out
 
 
