@@ -98,6 +98,12 @@ def joint_angles_deg(qpos: np.ndarray, side: str = "l") -> dict[str, np.ndarray]
             for j in EVAL_JOINTS}
 
 
+#: Minimum stride (control steps) when counting *every* hip-minimum cycle, whatever the paper's 60-step filter
+#: keeps: the cadence an agent really walks at (minima still need ``metrics.segment_cycles``' prominence and
+#: 40-step distance, so this cannot go below 0.4 s).
+ALL_STRIDES_MIN_LENGTH = 2
+
+
 def episode_strides(rollouts: Rollouts, i: int, side: str = "l", min_length: int = 60) -> list[tuple[int, int]]:
     """Gait cycles ``(start, stop)`` (control steps) of episode ``i``, cut at ``side``'s hip-flexion minima."""
     L = int(rollouts.lengths[i])
@@ -176,10 +182,14 @@ def evaluate_policy(policy, ground_truth: dict, speeds=layout.PAPER_SPEEDS, tria
             strides = {i: episode_strides(ro, i, side, min_stride) for i in idx}
             agent, n_cycles = mean_cycle(ro, idx, side, min_stride, strides)
             durations = stride_times(ro, idx, dt, side, min_stride, strides)
+            strides_all = {i: episode_strides(ro, i, side, ALL_STRIDES_MIN_LENGTH) for i in idx}
+            every = stride_times(ro, idx, dt, side, ALL_STRIDES_MIN_LENGTH, strides_all)
             row = {"trial": trial, "target_speed": v, "measured_speed": measured[-1],
                    "fall_rate": float(np.mean([ro.fell[i] for i in idx])),
                    "mean_length": float(np.mean([ro.lengths[i] for i in idx])), "n_cycles": n_cycles,
-                   "stride_time_s": float(durations.mean()) if len(durations) else np.nan}
+                   "stride_time_s": float(durations.mean()) if len(durations) else np.nan,
+                   "n_cycles_all": len(every),
+                   "stride_time_all_s": float(np.median(every)) if len(every) else np.nan}
             if n_cycles:
                 row.update({f"rom_{j}": r for j, r in range_of_motion(agent).items()})
             if n_cycles and v in ground_truth:
@@ -188,6 +198,10 @@ def evaluate_policy(policy, ground_truth: dict, speeds=layout.PAPER_SPEEDS, tria
                 row.update({f"rmse_{j}": cmp.rmse[j] for j in EVAL_JOINTS})
                 row.update({f"r2_{j}": cmp.r2[j] for j in EVAL_JOINTS})
                 row.update(joint_rmse=cmp.mean_rmse, joint_r2=cmp.mean_r2)
+            if len(every) and v in ground_truth:
+                agent_all, _ = mean_cycle(ro, idx, side, ALL_STRIDES_MIN_LENGTH, strides_all)
+                row["joint_rmse_all"] = metrics.compare_joint_curves(agent_all, ground_truth[v],
+                                                                     joints=EVAL_JOINTS).mean_rmse
             rows.append(row)
         tr = metrics.speed_tracking(np.array(speeds), np.array(measured))
         per = pd.DataFrame([r for r in rows if r["trial"] == trial])
@@ -201,11 +215,20 @@ def evaluate_policy(policy, ground_truth: dict, speeds=layout.PAPER_SPEEDS, tria
 
 
 def gait_shape_table(ev: Evaluation, ground_truth: dict, expert_stride_s: dict | None = None) -> pd.DataFrame:
-    """Per target speed: the agent's mean stride time (s) and the range of motion (deg) of its mean cycle per
-    joint, averaged over trials, beside the ground truth's range of motion and (if given) the expert data's
-    stride time ``{speed: s}``. A gait that shuffles shows short strides and small hip ranges."""
-    per = ev.per_speed
-    cols = ["stride_time_s"] + [f"rom_{j}" for j in EVAL_JOINTS]
+    """Per target speed, averaged over trials: the agent's mean stride time (s) over the strides the protocol
+    keeps, the median over *every* hip-minimum stride (``stride_time_all_s``, no minimum length), the fraction
+    of strides kept (``kept_fraction``), the joint RMSE (deg) of the protocol's mean cycle and of the mean cycle
+    over every stride (``joint_rmse_all``), and the range of motion (deg) of its mean cycle per joint; beside the
+    ground truth's range of motion and (if given) the expert data's stride time ``{speed: s}``.
+
+    A gait that shuffles shows short strides and small hip ranges; a cadence above 100 strides/min shows as
+    ``stride_time_all_s`` < 0.6 s and a low ``kept_fraction`` (the paper's 60-step filter drops those strides).
+    """
+    per = ev.per_speed.copy()
+    if "n_cycles_all" in per:
+        per["kept_fraction"] = per["n_cycles"] / per["n_cycles_all"].where(per["n_cycles_all"] > 0)
+    cols = (["stride_time_s", "stride_time_all_s", "kept_fraction", "joint_rmse", "joint_rmse_all"]
+            + [f"rom_{j}" for j in EVAL_JOINTS])
     out = per.groupby("target_speed")[[c for c in cols if c in per]].mean()
     for j in EVAL_JOINTS:
         out[f"truth_rom_{j}"] = [float(np.ptp(ground_truth[v][j])) if v in ground_truth else np.nan
@@ -270,8 +293,9 @@ def main(argv=None) -> int:
             "rmse_ankle_angle", "joint_rmse"]
     per = ev.per_speed.groupby("target_speed")[[c for c in cols if c in ev.per_speed]].mean()
     print(per.round(3).to_string())
-    print("# gait shape, agent vs the synthetic expert data: stride time (s) and range of motion (deg) of the mean "
-          "cycle")
+    print("# gait shape, agent vs the synthetic expert data: stride time (s) of the kept strides and median of every "
+          "stride (_all), fraction kept by the 60-step filter, joint RMSE (deg) of the protocol's mean cycle and of "
+          "every stride's, range of motion (deg) of the mean cycle")
     print(gait_shape({args.policy: ev}).drop(columns="agent").set_index("target_speed").round(2).to_string())
     print(ev.summary().round(3).to_string())
     return 0

@@ -292,7 +292,8 @@ def evaluate_agents(agents, profile: str = "paper", retrain: bool = False, cache
 def gait_shape(evaluations: dict, expert_data: str | None = None) -> pd.DataFrame:
     """Per agent and target speed: stride time (s) and range of motion (deg) of the mean left-leg cycle,
     beside the synthetic expert data's (:func:`speedpaper.evaluate.gait_shape_table`); None evaluations skipped.
-    Columns: agent, target_speed, stride_time_s, rom_<joint>, truth_rom_<joint>, truth_stride_time_s."""
+    Columns: agent, target_speed, stride_time_s (kept strides), stride_time_all_s (every stride), kept_fraction,
+    joint_rmse, joint_rmse_all (deg), rom_<joint>, truth_rom_<joint>, truth_stride_time_s."""
     from .evaluate import gait_shape_table
     from .synth import ExpertData, default_expert_data, expert_stride_times
 
