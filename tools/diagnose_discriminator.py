@@ -7,7 +7,7 @@ Rolls out the run's exported policy at 1.25 m/s (8 stochastic episodes, fast phy
 averaged over 5 noise draws), (2) the per-feature separability of policy vs expert states (Mann-Whitney AUC,
 largest first) with each feature's mean +- SD, (3) D's saliency per feature, (4) the time each joint spends on
 its stops, (5) how much r_disc per step the policy would gain if one feature (or all positions / velocities)
-took expert values.
+took expert values, (6) whether D can tell the expert motion from the same motion played faster (cadence).
 """
 import sys
 
@@ -87,3 +87,25 @@ for i, n in enumerate(names):
     X = P.copy(); X[:, i] = E[rng.integers(len(E), size=len(P)), i]
     single.append((gain(X), n))
 print("largest single-feature gains:", ", ".join("%s %+.3f" % (n, d) for d, n in sorted(single, reverse=True)[:5]))
+
+
+# (6) cadence: the expert's own frames replayed `factor` times faster (same poses, velocities x factor, forward
+#     speed kept at 1.25 m/s). If D rewards them like the expert, it cannot see that a gait steps too often.
+def faster(states, segments, factor):
+    out = []
+    for a, b in segments:
+        seg = states[a:b]
+        t = np.arange(0.0, len(seg) - 1, factor)
+        x = np.stack([np.interp(t, np.arange(len(seg)), seg[:, i]) for i in range(seg.shape[1])], 1)
+        x[:, n_pos:] *= factor
+        x[:, layout.dq("pelvis_tx")] = seg[:, layout.dq("pelvis_tx")].mean()
+        out.append(x)
+    return np.concatenate(out).astype(np.float32)
+
+
+segs = default_expert_data().segments(1.25)
+print("cadence sensitivity, mean r_disc per step (expert %.3f, policy %.3f):" % (
+    np.mean([v.reward(E, g).mean() for _ in range(5)]), base))
+for factor in (1.25, 1.5, 2.0):
+    X = faster(E, segs, factor)
+    print("  expert played %.2fx faster: %.3f" % (factor, np.mean([v.reward(X, g).mean() for _ in range(5)])))
