@@ -39,6 +39,7 @@ import numpy as np
 import pandas as pd
 
 from . import layout, metrics, results, stats
+from .model import get_profile as physics_profile
 from .evaluate import EVAL_JOINTS, N_POINTS, Evaluation, evaluate_policy, joint_angles_deg, run_episodes
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -733,11 +734,14 @@ def kinetics_cycles(policy, speeds=layout.PAPER_SPEEDS, episodes: int = 50, hori
         ro = run_episodes(policy, np.full(int(episodes), v), horizon=horizon, physics=physics, reference=reference,
                           seed=seed + 1000 * k, speed_measure=speed_measure)
         stacked = {q: {j: [] for j in EVAL_JOINTS} for q in QUANTITIES}
-        n = 0
+        n, kept_steps, all_steps = 0, [], []
         for i in range(int(episodes)):
             L = int(ro.lengths[i])
             q_ep, qd_ep, a_ep = ro.qpos[:L, i], ro.qvel[:L, i], ro.actions[:L, i]
+            every = episode_gait_cycles(q_ep, side, cycle_event, ALL_CYCLES_MIN_STRIDE, max_stride)
+            all_steps += [b - a for a, b in every]
             cyc = episode_gait_cycles(q_ep, side, cycle_event, min_stride, max_stride)
+            kept_steps += [b - a for a, b in cyc]
             if not cyc:
                 continue
             series = episode_kinetics(q_ep, qd_ep, a_ep, side)
@@ -747,8 +751,31 @@ def kinetics_cycles(policy, speeds=layout.PAPER_SPEEDS, episodes: int = 50, hori
             n += len(cyc)
         per = {q: {j: (np.concatenate(stacked[q][j]) if stacked[q][j] else np.zeros((0, N_POINTS)))
                    for j in EVAL_JOINTS} for q in QUANTITIES}
-        rows += _long_rows(v, per, n)
+        rows += _long_rows(v, per, n, cycle_statistics(kept_steps, all_steps, physics_profile(physics).control_dt))
     return pd.DataFrame(rows)
+
+
+ALL_CYCLES_MIN_STRIDE = 2     # "every cycle": no minimum duration (as speedpaper.evaluate.ALL_STRIDES_MIN_LENGTH)
+
+
+def cycle_statistics(kept_steps, all_steps, control_dt: float) -> dict:
+    """Durations of one speed's gait cycles: ``stride_s`` / ``stride_all_s`` the median duration (s) of the kept
+    cycles (>= the minimum stride) / of every cycle of the chosen event; ``n_cycles_all``; ``kept_fraction``
+    (kept / every); ``stride_cv_all`` the coefficient of variation (SD / mean) of every cycle's duration - a
+    regular gait has a small one (the data set's cycles are regular by construction)."""
+    k = np.asarray(kept_steps, dtype=float) * control_dt
+    a = np.asarray(all_steps, dtype=float) * control_dt
+    return {"n_cycles_all": int(len(a)),
+            "kept_fraction": float(len(k) / len(a)) if len(a) else np.nan,
+            "stride_s": float(np.median(k)) if len(k) else np.nan,
+            "stride_all_s": float(np.median(a)) if len(a) else np.nan,
+            "stride_cv_all": float(a.std(ddof=1) / a.mean()) if len(a) >= 2 else np.nan}
+
+
+def agent_cycle_table(kin: pd.DataFrame) -> pd.DataFrame:
+    """One row per speed of :func:`kinetics_cycles`' cycle columns (``n_cycles`` and :func:`cycle_statistics`)."""
+    cols = ["speed", "n_cycles", "n_cycles_all", "kept_fraction", "stride_s", "stride_all_s", "stride_cv_all"]
+    return kin[[c for c in cols if c in kin]].drop_duplicates("speed").reset_index(drop=True)
 
 
 def agent_kinetics(agent, profile: str = "paper", name: str | None = None, cache_dir=None, refresh: bool = False,
@@ -759,7 +786,7 @@ def agent_kinetics(agent, profile: str = "paper", name: str | None = None, cache
     ctx = agent_context(agent)
     kw = {"speeds": [round(float(v), 2) for v in prof.speeds],
           "episodes": 50 if prof.name == "paper" else prof.trials * prof.episodes, "horizon": prof.horizon,
-          "seed": 0, "side": "l", "cycle_event": "heel_strike", "min_stride": 60, "max_stride": None, **kwargs}
+          "seed": 0, "side": "l", "cycle_event": "hip_minima", "min_stride": 60, "max_stride": None, **kwargs}
     kw["speeds"] = [round(float(v), 2) for v in kw["speeds"]]
     key = {**_base_key(agent, ctx), "kind": "kinetics", "settings": kw}
     return cached("kinetics", name or agent.name, prof.name, key,

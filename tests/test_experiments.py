@@ -240,3 +240,47 @@ def test_gait_shape_puts_the_agent_beside_the_expert_data():
     assert (table["truth_rom_knee_angle"] > 40).all()          # a walking knee flexes by more than 40 deg
     assert table["truth_stride_time_s"].between(0.8, 1.5).all()
     assert ex.gait_shape({"baseline": None}).empty
+
+
+def test_cycle_statistics_durations_and_kept_fraction():
+    st = ex.cycle_statistics([100, 110], [50, 100, 110, 40], control_dt=0.01)
+    assert st["n_cycles_all"] == 4 and st["kept_fraction"] == pytest.approx(0.5)
+    assert st["stride_s"] == pytest.approx(1.05) and st["stride_all_s"] == pytest.approx(0.75)
+    d = np.array([0.5, 1.0, 1.1, 0.4])
+    assert st["stride_cv_all"] == pytest.approx(d.std(ddof=1) / d.mean())
+    empty = ex.cycle_statistics([], [], control_dt=0.01)
+    assert empty["n_cycles_all"] == 0 and np.isnan(empty["kept_fraction"]) and np.isnan(empty["stride_s"])
+
+
+def test_hip_minimum_cycles_keep_the_hip_range_of_a_quick_gait():
+    """A 0.7 s hip oscillation whose heel strikes come every one to three cycles (the shipped agent's pattern):
+    cycles cut at irregular events average to a flat curve; cut at hip minima they keep the hip's range."""
+    t = np.arange(3000) * 0.01
+    hip = 20.0 * np.sin(2 * np.pi * t / 0.7)                    # deg
+    cycles = ex.episode_gait_cycles(_hip_only_qpos(hip), "l", "hip_minima", min_stride=60)
+    assert len(cycles) > 30 and all(abs((b - a) - 70) <= 1 for a, b in cycles)
+    mean = np.mean([np.interp(np.linspace(a, b, 101), np.arange(len(hip)), hip) for a, b in cycles], axis=0)
+    assert np.ptp(mean) > 35
+    rng = np.random.default_rng(0)
+    events = np.cumsum(rng.integers(60, 210, size=20))          # irregular "heel strikes", 0.6-2.1 s apart
+    irregular = [(a, b) for a, b in zip(events[:-1], events[1:]) if b < len(hip)]
+    flat = np.mean([np.interp(np.linspace(a, b, 101), np.arange(len(hip)), hip) for a, b in irregular], axis=0)
+    assert np.ptp(flat) < 0.5 * np.ptp(mean)
+
+
+def _hip_only_qpos(hip_deg):
+    from speedpaper.retarget import default_reference
+
+    q = np.tile(default_reference().qpos[:1], (len(hip_deg), 1))
+    q[:, layout.QPOS["hip_flexion_l"]] = np.radians(hip_deg)
+    return q
+
+
+def test_agent_cycle_table_one_row_per_speed():
+    rows = []
+    for v in (0.65, 1.25):
+        rows += ex._long_rows(v, {q: {j: np.zeros((2, ex.N_POINTS)) for j in EVAL_JOINTS} for q in ex.QUANTITIES}, 2,
+                              ex.cycle_statistics([70, 72], [50, 70, 72], 0.01))
+    tab = ex.agent_cycle_table(pd.DataFrame(rows))
+    assert tab["speed"].tolist() == [0.65, 1.25]
+    assert tab["kept_fraction"].tolist() == pytest.approx([2 / 3, 2 / 3])
