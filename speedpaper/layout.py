@@ -33,6 +33,13 @@ KINEMATIC_OBS_DIM = OBS_DIM - 1     # 36: everything but the target speed
 TARGET_SPEED = OBS["target_speed"]
 FORWARD_VELOCITY = OBS["dq_pelvis_tx"]  # forward velocity of the pelvis origin, m/s
 
+#: What the discriminator may see, as indices into the 36-entry kinematic observation: ``"all"`` (the
+#: original: positions and velocities) or ``"positions"`` (the 17 observed positions, no velocities).
+DISC_FEATURES: dict[str, tuple[int, ...]] = {
+    "all": tuple(range(KINEMATIC_OBS_DIM)),
+    "positions": tuple(range(len(OBSERVED_QPOS))),
+}
+
 ACTUATORS: tuple[str, ...] = (
     "mot_lumbar_ext", "mot_lumbar_bend", "mot_lumbar_rot",
     "mot_hip_flexion_r", "mot_hip_adduction_r", "mot_hip_rotation_r", "mot_knee_angle_r", "mot_ankle_angle_r",

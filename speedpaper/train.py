@@ -75,6 +75,7 @@ class TrainConfig:
     policy_hidden: tuple = (512, 256)
     critic_hidden: tuple = (512, 256)
     disc_hidden: tuple = (256, 128)
+    disc_features: str = "all"          # "all" (the original) or "positions": see layout.DISC_FEATURES
     z_dim: int = 128
     std0: float = 0.5
     max_kl: float = 5e-3
@@ -116,6 +117,8 @@ class TrainConfig:
         if self.steps_per_epoch % self.steps_per_fit:
             raise ValueError(f"steps_per_epoch={self.steps_per_epoch} must be a multiple of "
                              f"steps_per_fit={self.steps_per_fit}")
+        if self.disc_features not in layout.DISC_FEATURES:
+            raise ValueError(f"disc_features={self.disc_features!r}: expected one of {tuple(layout.DISC_FEATURES)}")
         if self.disc_batch > self.steps_per_fit:
             raise ValueError(f"disc_batch={self.disc_batch} exceeds steps_per_fit={self.steps_per_fit}")
 
@@ -200,7 +203,8 @@ class Trainer:
                              lr=cfg.critic_lr, generator=init_gen)
         self.trpo = TRPO(self.policy, max_kl=cfg.max_kl, cg_iters=cfg.cg_iters, cg_damping=cfg.cg_damping,
                          ent_coef=cfg.ent_coef, fvp_subsample=cfg.fvp_subsample)
-        self.vail = VAIL(layout.KINEMATIC_OBS_DIM, hidden=cfg.disc_hidden, z_dim=cfg.z_dim, lr=cfg.disc_lr,
+        self.disc_index = np.array(layout.DISC_FEATURES[cfg.disc_features])
+        self.vail = VAIL(len(self.disc_index), hidden=cfg.disc_hidden, z_dim=cfg.z_dim, lr=cfg.disc_lr,
                          info_constraint=cfg.info_constraint, beta0=cfg.beta0, lr_beta=cfg.lr_beta,
                          generator=init_gen)
         self.curriculum = Curriculum(cfg.curriculum, cfg.speeds, seed=cfg.seed + 2)
@@ -255,7 +259,7 @@ class Trainer:
         flat = lambda x: x.reshape(T * N, *x.shape[2:])  # noqa: E731
         obs_np = flat(batch["obs"])
         self.obs_standardizer.update(obs_np)
-        kin_next = flat(batch["next_obs"])[:, :layout.KINEMATIC_OBS_DIM]
+        kin_next = flat(batch["next_obs"])[:, self.disc_index]
         r_disc = self.vail.reward(kin_next, self.torch_gen).reshape(T, N)
         reward = mix_rewards(r_disc, batch["r_speed"], cfg.speed_ratio)
         obs_t = torch.as_tensor(obs_np, dtype=torch.float32)
@@ -277,7 +281,8 @@ class Trainer:
             expert = self.expert.states(expert_speed)
             pick = self.np_rng.choice(len(expert), size=cfg.disc_batch, replace=len(expert) < cfg.disc_batch)
             policy_pick = self.np_rng.choice(T * N, size=cfg.disc_batch, replace=False)
-            d = self.vail.update(obs_np[policy_pick, :layout.KINEMATIC_OBS_DIM], expert[pick], self.torch_gen)
+            d = self.vail.update(obs_np[policy_pick][:, self.disc_index], expert[pick][:, self.disc_index],
+                                 self.torch_gen)
             stats.update({f"disc_{k}" if not k.startswith("disc") and k != "beta" else k: v for k, v in d.items()})
         self.timing["update"] += time.perf_counter() - t0
         return stats

@@ -126,6 +126,30 @@ def test_config_validation():
         TrainConfig(num_envs=7)
     with pytest.raises(ValueError, match="unknown keys"):
         TrainConfig.from_json({"speed_ratoi": 0.5})
+    with pytest.raises(ValueError, match="disc_features"):
+        TrainConfig(disc_features="velocities")
+
+
+def test_positions_only_discriminator_ignores_velocities(tmp_path, reference_expert):
+    """disc_features="positions": D has one input per observed position, its reward does not change when
+    only the velocities of a state change, and the setting is listed as a difference from the paper."""
+    from speedpaper import layout
+
+    cfg = tiny_config(epochs=1, disc_features="positions")
+    trainer = open_run(cfg, tmp_path / "pos", expert=reference_expert, reference=builtin_reference())
+    trainer.run_epoch()
+    trainer.envs.close()
+    n_pos = len(layout.OBSERVED_QPOS)
+    assert trainer.vail.discriminator.state_dim == n_pos
+    assert list(trainer.disc_index) == list(range(n_pos))
+    states = reference_expert.states(reference_expert.speeds[0])[:50]
+    jittered = states.copy()
+    jittered[:, n_pos:] += 5.0                                    # velocities only
+    g1, g2 = torch.Generator().manual_seed(0), torch.Generator().manual_seed(0)
+    r1 = trainer.vail.reward(states[:, trainer.disc_index], g1)
+    r2 = trainer.vail.reward(jittered[:, trainer.disc_index], g2)
+    np.testing.assert_array_equal(r1, r2)
+    assert cfg.differences_from_paper()["disc_features"] == {"paper": "all", "run": "positions"}
 
 
 def test_non_finite_stops_with_clear_message(tmp_path, reference_expert):

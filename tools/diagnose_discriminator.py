@@ -7,7 +7,10 @@ Rolls out the run's exported policy at 1.25 m/s (8 stochastic episodes, fast phy
 averaged over 5 noise draws), (2) the per-feature separability of policy vs expert states (Mann-Whitney AUC,
 largest first) with each feature's mean +- SD, (3) D's saliency per feature, (4) the time each joint spends on
 its stops, (5) how much r_disc per step the policy would gain if one feature (or all positions / velocities)
-took expert values, (6) whether D can tell the expert motion from the same motion played faster (cadence).
+took expert values, (6) whether D can tell the expert motion from the same motion played faster (cadence),
+(7) the joint-velocity jitter of the gait: share of each sagittal joint velocity's power above 10 Hz, stochastic
+vs deterministic actions vs the expert data.
+Runs with ``disc_features="positions"`` score only the positions (sections 1, 3, 5 and 6 use D's own inputs).
 """
 import sys
 
@@ -26,7 +29,20 @@ from speedpaper.model import load_model
 run = sys.argv[1]
 st = load_checkpoint(f"{run}/checkpoint.pt")
 cfg = st["config"]
-v = VAIL(36, hidden=tuple(cfg["disc_hidden"]), z_dim=cfg["z_dim"]); v.load_state_dict(st["vail"])
+feat = np.array(layout.DISC_FEATURES[cfg.get("disc_features", "all")])    # D's inputs among the 36 entries
+vail = VAIL(len(feat), hidden=tuple(cfg["disc_hidden"]), z_dim=cfg["z_dim"]); vail.load_state_dict(st["vail"])
+
+
+class _OnKinematic:
+    """D scored on full 36-entry kinematic states (it sees only its own features)."""
+    beta, discriminator = vail.beta, vail.discriminator
+
+    @staticmethod
+    def reward(X, gen):
+        return vail.reward(np.asarray(X)[:, feat], gen)
+
+
+v = _OnKinematic()
 ag = pretrained.load_file(f"{run}/policy.pt")
 ro = run_episodes(ag.policy, [1.25]*8, horizon=1000, physics="fast", seed=1)
 P = np.concatenate([ro.qpos[ro.alive][:, 2:], ro.qvel[ro.alive]], 1)
@@ -48,7 +64,7 @@ for r in sorted(rows, reverse=True):
 # (3) what D attends to: mean |d logit / d x| per feature, with x in D's own standardised units and z = mu
 #     (the noise-free path), over the policy and expert states together.
 disc = v.discriminator
-X = torch.as_tensor(np.concatenate([P, E]), dtype=torch.float32)
+X = torch.as_tensor(np.concatenate([P, E])[:, feat], dtype=torch.float32)
 with torch.no_grad():
     xs = disc.standardizer(X)
 xs.requires_grad_(True)
@@ -60,8 +76,9 @@ names = layout.OBS_NAMES[:layout.KINEMATIC_OBS_DIM]
 n_pos = layout.KINEMATIC_OBS_DIM - layout.NV
 print("discriminator saliency (mean |dlogit/dx|, standardised x), largest first:")
 for i in order[:12]:
-    print("  %-22s %.4f" % (names[i], grad[i]))
-print("  share of saliency on positions %.2f, on velocities %.2f" % (grad[:n_pos].sum() / grad.sum(), grad[n_pos:].sum() / grad.sum()))
+    print("  %-22s %.4f" % (names[feat[i]], grad[i]))
+on_pos = feat < n_pos
+print("  share of saliency on positions %.2f, on velocities %.2f" % (grad[on_pos].sum() / grad.sum(), grad[~on_pos].sum() / grad.sum()))
 
 # (4) joint limits: fraction of the alive steps within 2 % of the range (or beyond it), per joint
 at_p = time_at_joint_limits(load_model("fast"), P[:, :n_pos])
@@ -109,3 +126,21 @@ print("cadence sensitivity, mean r_disc per step (expert %.3f, policy %.3f):" % 
 for factor in (1.25, 1.5, 2.0):
     X = faster(E, segs, factor)
     print("  expert played %.2fx faster: %.3f" % (factor, np.mean([v.reward(X, g).mean() for _ in range(5)])))
+
+
+# (7) jitter: share of the power spectrum of each sagittal joint velocity above 10 Hz (control at 100 Hz),
+#     over the alive part of each episode after its first second; the expert data's is far below 1 %.
+def high_frequency_share(w, dt=0.01, cutoff_hz=10.0):
+    spec = np.abs(np.fft.rfft(w - w.mean())) ** 2
+    f = np.fft.rfftfreq(len(w), dt)
+    return spec[f > cutoff_hz].sum() / spec.sum()
+
+
+ro_det = run_episodes(ag.policy, [1.25] * 4, horizon=1000, physics="fast", seed=1, deterministic=True)
+print("joint-velocity power above 10 Hz (stochastic / deterministic policy / expert):")
+for j in ("hip_flexion_l", "knee_angle_l", "ankle_angle_l"):
+    col = layout.QPOS[j]
+    share = [np.mean([high_frequency_share(r.qvel[100:r.lengths[i], i, col]) for i in range(len(r.lengths))
+                      if r.lengths[i] > 200]) for r in (ro, ro_det)]
+    w_e = np.concatenate([E[a:b, n_pos + col] for a, b in segs])
+    print("  %-15s %.2f / %.2f / %.3f" % (j, share[0], share[1], high_frequency_share(w_e)))

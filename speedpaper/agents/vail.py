@@ -1,6 +1,7 @@
 """Variational adversarial imitation (VAIL, imitation_lib ``VAIL_TRPO``; reference sections 5.2-5.5).
 
-Discriminator (``VariationalNet``) on the 36 kinematic state entries (no actions, no next state):
+Discriminator (``VariationalNet``) on the 36 kinematic state entries (no actions, no next state; a run with
+``TrainConfig.disc_features="positions"`` gives it the 17 positions only, a deviation, see README):
     h = encoder(standardizer(s))          36 -> 256 -> 128, ReLU after both layers, xavier_uniform(gain sqrt 2)
     mu, logvar = Linear(128, z)(h), Linear(128, z)(h)        z = 128, Normc weights
     z = mu + exp(logvar / 2) * eps,  eps ~ N(0, I)         (reparameterised, always stochastic)
