@@ -106,7 +106,8 @@ def get_agent(name: str, profile: str = "paper", retrain: bool = False, progress
     resume = False
     if (run_dir / "checkpoint.pt").exists():
         try:
-            state = load_checkpoint(run_dir / "checkpoint.pt", expected_config=cfg.to_json())
+            state = load_checkpoint(run_dir / "checkpoint.pt", expected_config=cfg.to_json(),
+                                    defaults=TrainConfig().to_json())
             if int(state["epoch"]) >= cfg.epochs and export.exists():
                 return pretrained.load_file(export, name)
             resume = True
@@ -152,7 +153,8 @@ def _finished_paper_run(name: str):
     if not ((run_dir / "checkpoint.pt").exists() and (run_dir / "policy.pt").exists()):
         return None
     try:
-        state = load_checkpoint(run_dir / "checkpoint.pt", expected_config=cfg.to_json())
+        state = load_checkpoint(run_dir / "checkpoint.pt", expected_config=cfg.to_json(),
+                                    defaults=TrainConfig().to_json())
     except CheckpointError:
         return None
     return pretrained.load_file(run_dir / "policy.pt", name) if int(state["epoch"]) >= cfg.epochs else None
