@@ -154,7 +154,7 @@ def _finished_paper_run(name: str):
         return None
     try:
         state = load_checkpoint(run_dir / "checkpoint.pt", expected_config=cfg.to_json(),
-                                    defaults=TrainConfig().to_json())
+                                defaults=TrainConfig().to_json())
     except CheckpointError:
         return None
     return pretrained.load_file(run_dir / "policy.pt", name) if int(state["epoch"]) >= cfg.epochs else None
