@@ -253,7 +253,7 @@ def test_cycle_statistics_durations_and_kept_fraction():
 
 
 def test_hip_minimum_cycles_keep_the_hip_range_of_a_quick_gait():
-    """A 0.7 s hip oscillation whose heel strikes come every one to three cycles (the shipped agent's pattern):
+    """A 0.7 s hip oscillation whose heel strikes come every one to three cycles (session 5's single-stage agent):
     cycles cut at irregular events average to a flat curve; cut at hip minima they keep the hip's range."""
     t = np.arange(3000) * 0.01
     hip = 20.0 * np.sin(2 * np.pi * t / 0.7)                    # deg

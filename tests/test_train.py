@@ -131,8 +131,9 @@ def test_config_validation():
 
 
 def test_positions_only_discriminator_ignores_velocities(tmp_path, reference_expert):
-    """disc_features="positions": D has one input per observed position, its reward does not change when
-    only the velocities of a state change, and the setting is listed as a difference from the paper."""
+    """disc_features="positions": D has one input per observed position, the states it scores hold no velocity
+    (its reward does not change when only the velocities change), and the setting is listed as a difference
+    from the paper."""
     from speedpaper import layout
 
     cfg = tiny_config(epochs=1, disc_features="positions")
