@@ -39,6 +39,10 @@ def run(profile: str = "paper", retrain: bool = False, only=None, figures: Path 
     staging.mkdir(parents=True)
     executed.mkdir(parents=True, exist_ok=True)
     names = [n for n in notebooks if not only or any(n.startswith(o) for o in only)]
+    if retrain and any(not n.startswith("01") for n in names):  # agents first: a bar each, an overall ETA
+        from . import results
+
+        results.train_agents(results.PAPER_AGENTS, profile)
     env_profile = os.environ.get("SPEEDPAPER_PROFILE")
     os.environ["SPEEDPAPER_PROFILE"] = profile
     try:

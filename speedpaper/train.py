@@ -49,6 +49,7 @@ from .curriculum import CURRICULA, Curriculum, rng_state_from_json, rng_state_to
 from .vec_env import WalkVecEnv
 
 log = logging.getLogger("speedpaper.train")
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 
 @dataclass
@@ -155,6 +156,17 @@ LOG_FIELDS = ("epoch", "target_speed", "env_steps", "wall_s", "episodes", "ep_re
               "mean_speed", "r_disc", "r_speed", "disc_acc_policy", "disc_acc_expert", "disc_kl", "beta",
               "trpo_kl", "trpo_accepted", "entropy", "critic_loss", "eval_return", "eval_length", "eval_speed",
               "eval_lateral_speed", "eval_joint_rmse")
+
+
+def resolve_input(path) -> Path:
+    """An input file named in a config: as given when it exists (absolute, or relative to the working
+    directory), else relative to the project root, so configs can name ``training/<run>/checkpoint.pt``
+    and still work from ``notebooks/``."""
+    path = Path(path)
+    if path.is_absolute() or path.exists():
+        return path
+    rooted = PROJECT_ROOT / path
+    return rooted if rooted.exists() else path
 
 
 def default_expert_data(cfg: TrainConfig):
@@ -360,6 +372,7 @@ class Trainer:
         critic and the discriminator (with their Adam states, beta and D's standardizer) when ``path`` is a
         training checkpoint. RNGs, curriculum, counters and the environments start fresh; ``std0`` is not
         applied. Returns what was loaded and from which epoch."""
+        path = resolve_input(path)
         state = load_checkpoint(path)
         source = state.get("config", {})
         ours = self.cfg.to_json()
@@ -386,12 +399,14 @@ class Trainer:
         save_checkpoint(self.run_dir / "checkpoint.pt", self.state_dict())
         export_policy(self, self.run_dir / "policy.pt")
 
-    def run(self, progress: bool = True) -> None:
+    def run(self, progress: bool = True, on_epoch=None, bar_position: int | None = None) -> None:
+        """Train to ``cfg.epochs``, checkpointing every ``cfg.checkpoint_every`` epochs; ``on_epoch(row)`` is
+        called after each epoch with its log row (an overall progress bar hangs on it)."""
         from tqdm.auto import tqdm
 
         cfg = self.cfg
         bar = tqdm(total=cfg.epochs, initial=self.epoch, desc=cfg.name, unit="epoch", disable=not progress,
-                   dynamic_ncols=True)
+                   dynamic_ncols=True, position=bar_position, leave=bar_position is None)
         try:
             while self.epoch < cfg.epochs:
                 try:
@@ -406,6 +421,8 @@ class Trainer:
                                 speed=f"{row['mean_speed']:.2f}", refresh=False)
                 if self.epoch % cfg.checkpoint_every == 0 or self.epoch == cfg.epochs:
                     self.save()
+                if on_epoch is not None:
+                    on_epoch(row)
         finally:
             bar.close()
             self.envs.close()
