@@ -67,6 +67,20 @@ def test_smoke_agent_trains_its_pretraining_first_then_reuses_both(tmp_path, mon
     monkeypatch.setattr(results, "_open_agent_run", lambda *a: calls.append(a) or (None, run_dir, "done"))
     agent = results.get_agent("optimal", "smoke", progress=False)
     assert agent.epoch == 2 and len(calls) == 1
+    # the budget counts both stages: 2 epochs x 400 steps each
+    assert (agent.env_steps, agent.warm_start_env_steps, agent.total_env_steps) == (800, 800, 1600)
+
+    # a shipped export finds the same record in its <name>.json (run_meta, as tools/ship_agent.py writes it)
+    from speedpaper import pretrained
+
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    (shipped / "optimal.pt").write_bytes((run_dir / "policy.pt").read_bytes())
+    (shipped / "optimal.json").write_text(json.dumps({"run_meta": (run_dir / "meta.json").read_text()}))
+    assert pretrained.load_file(shipped / "optimal.pt").total_env_steps == 1600
+    (shipped / "optimal.json").write_text("{not json")
+    with pytest.raises(Exception, match="optimal.json: unreadable run metadata"):
+        pretrained.load_file(shipped / "optimal.pt")
 
 
 def test_stale_smoke_run_is_replaced_but_paper_run_is_kept(tmp_path, monkeypatch):

@@ -3,10 +3,12 @@
 Each agent is ``<name>.pt`` in this folder: the policy's state dict (mean network, log-std and its
 observation standardizer) with the run config, epoch and env-step count, written by
 :func:`speedpaper.train.export_policy`, loaded with ``torch.load(weights_only=True)``.
-``<name>.json`` beside it records how it was trained (budget, wall time, git revision).
+``<name>.json`` beside it records how it was trained (budget, wall time, git revision, and in ``run_meta``
+the run's meta.json with its warm start, if any).
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,7 +25,13 @@ class PretrainedAgent:
     policy: GaussianPolicy
     config: dict
     epoch: int
-    env_steps: int
+    env_steps: int                  # env steps of this run
+    warm_start_env_steps: int = 0   # env steps of the run it warm-started from (stage 1 of two stages)
+
+    @property
+    def total_env_steps(self) -> int:
+        """Env steps behind this policy, the warm-start run's included."""
+        return self.env_steps + self.warm_start_env_steps
 
 
 def available() -> list[str]:
@@ -39,12 +47,30 @@ def policy_from_export(state: dict) -> GaussianPolicy:
     return policy
 
 
+def run_meta_of(path) -> dict:
+    """The training run's meta.json for an export at ``path``: ``meta.json`` beside a run's ``policy.pt``, or
+    the ``run_meta`` that a shipped ``<name>.json`` holds; {} when neither is there."""
+    path = Path(path)
+    for candidate, key in ((path.parent / "meta.json", None), (path.with_suffix(".json"), "run_meta")):
+        if candidate.is_file():
+            try:
+                d = json.loads(candidate.read_text())
+                d = json.loads(d[key]) if key and isinstance(d.get(key), str) else (d.get(key) if key else d)
+            except (json.JSONDecodeError, KeyError) as exc:
+                raise CheckpointError(f"{candidate}: unreadable run metadata ({exc})") from exc
+            if isinstance(d, dict):
+                return d
+    return {}
+
+
 def load_file(path, name: str | None = None) -> PretrainedAgent:
     state = load_checkpoint(path)
     if "policy" not in state or "config" not in state:
         raise CheckpointError(f"{path}: not an exported policy (expected keys 'policy' and 'config')")
+    warm = run_meta_of(path).get("warm_start") if state["config"].get("init_from") else None
     return PretrainedAgent(name or Path(path).stem, policy_from_export(state), state["config"],
-                           int(state.get("epoch", 0)), int(state.get("env_steps", 0)))
+                           int(state.get("epoch", 0)), int(state.get("env_steps", 0)),
+                           int(warm.get("env_steps", 0)) if isinstance(warm, dict) else 0)
 
 
 def load(name: str) -> PretrainedAgent:
