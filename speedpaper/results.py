@@ -113,15 +113,19 @@ def agent_config(name: str, profile: str = "paper", **overrides) -> TrainConfig:
     if name == PRETRAIN:
         fields["epochs"] = prof.pretrain_epochs or fields.get("epochs", TrainConfig.epochs)
     elif prof.pretrain_epochs:
-        fields["init_from"] = (run_dir_of(PRETRAIN, prof.name) / "checkpoint.pt").relative_to(ROOT).as_posix()
+        fields["init_from"] = pretrain_checkpoint(prof.name)
     return TrainConfig(name=name, **{**fields, **overrides})
+
+
+def pretrain_checkpoint(profile: str = "paper") -> str:
+    """The shared stage-1 checkpoint of ``profile``, relative to the project root (as configs store it)."""
+    return (run_dir_of(PRETRAIN, profile) / "checkpoint.pt").relative_to(ROOT).as_posix()
 
 
 def needs_pretrain(cfg: TrainConfig, profile: str = "paper") -> bool:
     """Whether ``cfg`` warm-starts from the profile's shared pre-training run."""
-    prof = get_profile(profile)
-    return bool(prof.pretrain_epochs) and cfg.name != PRETRAIN and cfg.init_from == agent_config(
-        "optimal", prof.name).init_from
+    return (bool(get_profile(profile).pretrain_epochs) and cfg.name != PRETRAIN
+            and cfg.init_from == pretrain_checkpoint(profile))
 
 
 def _checkpoint_epoch(cfg: TrainConfig, run_dir: Path, profile: str) -> int | None:
@@ -201,18 +205,20 @@ def training_plan(names, profile: str = "paper") -> list:
     in training order: the shared pre-training first when a stage-2 run still has to start from it. Finished
     runs are left out; a paper-profile run with another configuration raises CheckpointError now, not hours
     into training."""
-    plan, pretrain_needed = [], False
-    for name in dict.fromkeys(canonical_agent(n) for n in names):
+    def progress(name):   # (config, epochs done, epochs left; 0 left once finished and exported)
         cfg = agent_config(name, profile)
         epoch = _checkpoint_epoch(cfg, run_dir_of(name, profile), profile) or 0
-        if epoch < cfg.epochs or not (run_dir_of(name, profile) / "policy.pt").exists():
-            plan.append((name, cfg.epochs - epoch))
+        finished = epoch >= cfg.epochs and (run_dir_of(name, profile) / "policy.pt").exists()
+        return cfg, epoch, 0 if finished else cfg.epochs - epoch
+
+    plan, pretrain_needed = [], False
+    for name in dict.fromkeys(canonical_agent(n) for n in names):
+        cfg, epoch, left = progress(name)
+        if left:
+            plan.append((name, left))
             pretrain_needed |= epoch == 0 and needs_pretrain(cfg, profile)
-    if pretrain_needed:
-        cfg = agent_config(PRETRAIN, profile)
-        epoch = _checkpoint_epoch(cfg, run_dir_of(PRETRAIN, profile), profile) or 0
-        if epoch < cfg.epochs or not (run_dir_of(PRETRAIN, profile) / "policy.pt").exists():
-            plan.insert(0, (PRETRAIN, cfg.epochs - epoch))
+    if pretrain_needed and progress(PRETRAIN)[2]:
+        plan.insert(0, (PRETRAIN, progress(PRETRAIN)[2]))
     return plan
 
 

@@ -55,8 +55,10 @@ def run_meta_of(path) -> dict:
         if candidate.is_file():
             try:
                 d = json.loads(candidate.read_text())
-                d = json.loads(d[key]) if key and isinstance(d.get(key), str) else (d.get(key) if key else d)
-            except (json.JSONDecodeError, KeyError) as exc:
+                if key:
+                    d = d.get(key) if isinstance(d, dict) else None
+                    d = json.loads(d) if isinstance(d, str) else d   # ship_agent stores meta.json as text
+            except json.JSONDecodeError as exc:
                 raise CheckpointError(f"{candidate}: unreadable run metadata ({exc})") from exc
             if isinstance(d, dict):
                 return d
