@@ -146,16 +146,23 @@ def _checkpoint_epoch(cfg: TrainConfig, run_dir: Path, profile: str) -> int | No
     return int(state["epoch"])
 
 
+def _run_status(name: str, profile: str, overrides: dict | None = None):
+    """``(cfg, run_dir, epoch, finished)`` of the profile's run of ``name``, read only: ``epoch`` as
+    :func:`_checkpoint_epoch`, ``finished`` when all ``cfg.epochs`` are done and the policy is exported."""
+    cfg = agent_config(name, profile, **(overrides or {}))
+    run_dir = run_dir_of(name, profile)
+    epoch = _checkpoint_epoch(cfg, run_dir, profile)
+    return cfg, run_dir, epoch, bool(epoch) and epoch >= cfg.epochs and (run_dir / "policy.pt").exists()
+
+
 def _open_agent_run(name: str, profile: str, overrides: dict):
     """``(cfg, run_dir, state)``; ``state`` is "done", "resume" or "new" (a run dir holding a stale smoke run
     or a run killed before its first checkpoint is removed)."""
     import shutil
 
-    cfg = agent_config(name, profile, **overrides)
-    run_dir = run_dir_of(name, profile)
-    epoch = _checkpoint_epoch(cfg, run_dir, profile)
+    cfg, run_dir, epoch, finished = _run_status(name, profile, overrides)
     if epoch:
-        return cfg, run_dir, "done" if epoch >= cfg.epochs and (run_dir / "policy.pt").exists() else "resume"
+        return cfg, run_dir, "done" if finished else "resume"
     if run_dir.exists():
         shutil.rmtree(run_dir)
     return cfg, run_dir, "new"
@@ -205,21 +212,18 @@ def training_plan(names, profile: str = "paper") -> list:
     in training order: the shared pre-training first when a stage-2 run still has to start from it. Finished
     runs are left out; a paper-profile run with another configuration raises CheckpointError now, not hours
     into training."""
-    def progress(name):   # (config, epochs done, epochs left; 0 left once finished and exported)
-        cfg = agent_config(name, profile)
-        epoch = _checkpoint_epoch(cfg, run_dir_of(name, profile), profile) or 0
-        finished = epoch >= cfg.epochs and (run_dir_of(name, profile) / "policy.pt").exists()
-        return cfg, epoch, 0 if finished else cfg.epochs - epoch
+    def left(name):   # (config, epochs done, epochs still to train)
+        cfg, _, epoch, finished = _run_status(name, profile)
+        return cfg, epoch or 0, 0 if finished else cfg.epochs - (epoch or 0)
 
     plan, pretrain_needed = [], False
     for name in dict.fromkeys(canonical_agent(n) for n in names):
-        cfg, epoch, left = progress(name)
-        if left:
-            plan.append((name, left))
-            pretrain_needed |= epoch == 0 and needs_pretrain(cfg, profile)
-    if pretrain_needed and progress(PRETRAIN)[2]:
-        plan.insert(0, (PRETRAIN, progress(PRETRAIN)[2]))
-    return plan
+        cfg, done, todo = left(name)
+        if todo:
+            plan.append((name, todo))
+            pretrain_needed |= done == 0 and needs_pretrain(cfg, profile)
+    todo = left(PRETRAIN)[2] if pretrain_needed else 0
+    return [(PRETRAIN, todo)] + plan if todo else plan
 
 
 def training_hours_estimate(name: str, profile: str = "paper") -> float:
@@ -265,13 +269,11 @@ def _finished_paper_run(name: str):
     from . import pretrained
     from .checkpoint import CheckpointError
 
-    cfg, run_dir = agent_config(name, "paper"), run_dir_of(name, "paper")
     try:
-        epoch = _checkpoint_epoch(cfg, run_dir, "paper")
+        _, run_dir, _, finished = _run_status(name, "paper")
     except CheckpointError:
         return None
-    done = epoch is not None and epoch >= cfg.epochs and (run_dir / "policy.pt").exists()
-    return pretrained.load_file(run_dir / "policy.pt", name) if done else None
+    return pretrained.load_file(run_dir / "policy.pt", name) if finished else None
 
 
 def available_agent(name: str, profile: str = "paper", retrain: bool = False, progress: bool = True,
